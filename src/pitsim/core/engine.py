@@ -1,0 +1,571 @@
+"""The staged run of one PIT maneuver: pre-impact, collisions, post-impact.
+
+1. Pre-impact: the target drives straight at constant speed along Y = 0; the pursuer follows the
+   bicycle model with the ramp steering of Eq. 1; the first contact is the zero of the
+   clearance of Eq. 2, located by bisection inside the RK4 step.
+2. The first contact is solved by the collision model (Eqs. 7-14): the states jump from their
+   pre-impact values at the contact instant to their post-impact values one collision window
+   later (poses by the trapezoid rule, as the model integrates the velocities). The overlap
+   left at the end of the window is the crush of that impact: it stays for the rest of the
+   run (the outlines are dented by that much).
+3. Post-impact: both cars follow the 4-DOF model (Eqs. 3-6) with fixed-step RK4. Successive
+   contacts (the pursuer shoving the target's rear) act through a compliant spring-dashpot
+   contact on the outlines, tuned to the same restitution and duration as the collision
+   model and with the same tangential ratio; it engages beyond the crush depth. Each
+   compliant contact, from first touch until the force vanishes, is reported as one impulse.
+   Impulses belong to one contact episode until the dented outlines separate by more than
+   ``separation_distance``.
+
+The two VehicleStates are packed into one flat vector in one place only (``_pack``/``_unpack``).
+"""
+
+from math import atan2, cos, inf, isfinite, pi, sin
+from typing import NamedTuple
+
+import numpy as np
+
+from pitsim.core._jit import jit
+from pitsim.core.contact import (
+    clearance_eq2,
+    corner_geometry,
+    outline_contact,
+    outline_corners,
+    point_velocity_global,
+    to_body_frame,
+)
+from pitsim.core.control import ramp_steering
+from pitsim.core.impact import (
+    compliant_contact_force,
+    compliant_contact_gains,
+    half_sine_force,
+    planar_effective_mass,
+    solve_impact,
+)
+from pitsim.core.types import ContactGeometry, VehicleState
+from pitsim.core.vehicle import (
+    bicycle_derivatives,
+    four_dof_derivatives,
+    pose_rates,
+    quasi_static_roll,
+)
+
+STATUS_OK = 0
+STATUS_NO_CONTACT = 1  # the pursuer never reached the target
+STATUS_NOT_CONVERGED = 2  # the collision solve of one contact failed
+STATUS_NOT_FINITE = 3  # a state became NaN or infinite
+STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
+
+EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
+CLOSING_TOLERANCE = 1e-6  # [m/s], normal approach speed below which a touch is not a contact
+
+class ContactRow(NamedTuple):
+    """One impulse of the contact table (SI units, body frames; all floats for the array)."""
+
+    time: float  # start of the collision window [s]
+    episode: float  # contact episode, counted from 0
+    gamma: float  # normal angle in the target frame [rad]
+    theta2: float  # psi_2 - psi_1 [rad]
+    closing_speed: float  # normal velocity of target point relative to pursuer point [m/s]
+    impulse_x: float  # on the target, target frame [N s]
+    impulse_y: float
+    pursuer_impulse_x: float  # on the pursuer, pursuer frame [N s]
+    pursuer_impulse_y: float
+    target_point_x: float  # contact point, target frame [m]
+    target_point_y: float
+    target_point_z: float
+    pursuer_point_x: float  # contact point, pursuer frame [m]
+    pursuer_point_y: float
+    pursuer_point_z: float
+    target_pre_vx: float
+    target_pre_vy: float
+    target_pre_yaw_rate: float
+    target_pre_roll_rate: float
+    target_post_vx: float
+    target_post_vy: float
+    target_post_yaw_rate: float
+    target_post_roll_rate: float
+    pursuer_pre_vx: float
+    pursuer_pre_vy: float
+    pursuer_pre_yaw_rate: float
+    pursuer_pre_roll_rate: float
+    pursuer_post_vx: float
+    pursuer_post_vy: float
+    pursuer_post_yaw_rate: float
+    pursuer_post_roll_rate: float
+    iterations: float
+    residual: float  # largest scaled residual of the collision solve [m/s or rad/s]
+    duration: float  # collision window or compliant contact duration [s]
+    model: float  # MODEL_COLLISION or MODEL_COMPLIANT
+    peak_force: float  # largest normal contact force [N]
+
+
+MODEL_COLLISION = 0.0  # solved by the collision model of Eqs. 7-14
+MODEL_COMPLIANT = 1.0  # a successive contact through the compliant contact force
+
+
+CONTACT_FIELDS = ContactRow._fields
+
+
+class ManeuverParams(NamedTuple):
+    """The scenario of one PIT maneuver in SI units (validated by pitsim.config)."""
+
+    speed: float  # both cars before the maneuver [m/s]
+    lateral_clearance: float  # Delta Y between the pursuer's left and the target's right [m]
+    steering_rate: float  # k_delta at the steering wheel, towards the target, > 0 [rad/s]
+    steer_start: float  # [s]
+    target_impact_offset: float  # first contact behind the target's rear axle [m]
+    pursuer_impact_offset: float  # first contact ahead of the pursuer's front axle [m]
+    impact_height: float  # contact height above each car's CG [m]
+    side: float  # +1: target's right rear struck, -1: mirrored (left rear)
+    steering_hold: bool  # True: the pursuer freezes its steering at the first contact
+    duration_after_contact: float  # [s]
+    time_step: float  # RK4 step [s]
+    separation_distance: float  # gap that ends a contact episode [m]
+    max_time_to_contact: float  # after steer_start [s]
+    max_contacts: int
+    recontact_duration: float  # duration of an isolated compliant contact [s]
+    sliding_speed: float  # regularisation of the compliant contact's friction [m/s]
+
+
+class RunOutput(NamedTuple):
+    """Raw arrays of one run; pitsim.simulate gives them names and units."""
+
+    status: int
+    n_samples: int
+    n_contacts: int
+    first_contact_time: float
+    time: np.ndarray  # (n,)
+    target: np.ndarray  # (n, 8) VehicleState rows
+    pursuer: np.ndarray  # (n, 8)
+    target_steer: np.ndarray  # (n,) road-wheel angle [rad]
+    pursuer_steer: np.ndarray  # (n,)
+    gap: np.ndarray  # (n,) signed outline gap [m]
+    contact_force: np.ndarray  # (n,) normal contact force on the target [N]
+    contacts: np.ndarray  # (max_contacts, len(CONTACT_FIELDS))
+
+
+@jit
+def _pack(target, pursuer):
+    y = np.empty(16)
+    for i in range(8):
+        y[i] = target[i]
+        y[8 + i] = pursuer[i]
+    return y
+
+
+@jit
+def _unpack(y):
+    return (VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]),
+            VehicleState(y[8], y[9], y[10], y[11], y[12], y[13], y[14], y[15]))
+
+
+@jit
+def _pursuer_steer(time, scenario, pursuer_params, hold_time):
+    """Road-wheel angle of the pursuer (Eq. 1), frozen after hold_time."""
+    t = min(time, hold_time)
+    return ramp_steering(t, scenario.steer_start, scenario.side * scenario.steering_rate,
+                         pursuer_params.steering_ratio, pursuer_params.max_steering_wheel_angle)
+
+
+@jit
+def _outline_contact_of(y, target_params, pursuer_params):
+    target, pursuer = _unpack(y)
+    tc = outline_corners(target.X, target.Y, target.heading,
+                         target_params.a + target_params.front_overhang,
+                         target_params.b + target_params.rear_overhang, target_params.half_width)
+    pc = outline_corners(pursuer.X, pursuer.Y, pursuer.heading,
+                         pursuer_params.a + pursuer_params.front_overhang,
+                         pursuer_params.b + pursuer_params.rear_overhang,
+                         pursuer_params.half_width)
+    return outline_contact(tc, pc)
+
+
+@jit
+def _relative_point_velocity(y, px, py, nx, ny):
+    """Normal and tangential velocity [m/s] of the target's point at (px, py) relative to the
+    pursuer's (global frame; normal n from the pursuer into the target, t = (-ny, nx))."""
+    target, pursuer = _unpack(y)
+    u1x, u1y = point_velocity_global(target.X, target.Y, target.heading, target.vx, target.vy,
+                                     target.yaw_rate, px, py)
+    u2x, u2y = point_velocity_global(pursuer.X, pursuer.Y, pursuer.heading, pursuer.vx,
+                                     pursuer.vy, pursuer.yaw_rate, px, py)
+    dx = u1x - u2x
+    dy = u1y - u2y
+    return dx * nx + dy * ny, -dx * ny + dy * nx
+
+
+@jit
+def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_params):
+    """Compliant contact force on the target, global frame.
+
+    Returns (fx, fy [N], normal force [N], px, py [m], nx, ny, gap [m], normal speed [m/s]).
+    """
+    gap, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
+    penetration = -gap - crush
+    if penetration <= 0.0:
+        return 0.0, 0.0, 0.0, px, py, nx, ny, gap, 0.0
+    target, pursuer = _unpack(y)
+    normal_speed, tangential_speed = _relative_point_velocity(y, px, py, nx, ny)
+    arm1 = (px - target.X) * ny - (py - target.Y) * nx
+    arm2 = (px - pursuer.X) * ny - (py - pursuer.Y) * nx
+    m_eff = planar_effective_mass(
+        target_params.mass_rolling + target_params.mass_nonrolling, target_params.yaw_inertia,
+        arm1, pursuer_params.mass_rolling + pursuer_params.mass_nonrolling,
+        pursuer_params.yaw_inertia, arm2)
+    stiffness, damping = compliant_contact_gains(m_eff, coefficients.restitution,
+                                                 scenario.recontact_duration)
+    fn, ft = compliant_contact_force(penetration, -normal_speed, tangential_speed, stiffness,
+                                     damping, coefficients.tangential_ratio,
+                                     scenario.sliding_speed)
+    return fn * nx - ft * ny, fn * ny + ft * nx, fn, px, py, nx, ny, gap, normal_speed
+
+
+@jit
+def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pursuer_params,
+                      options, hold_time):
+    target, pursuer = _unpack(y)
+    steer = _pursuer_steer(time, scenario, pursuer_params, hold_time)
+    fx, fy, fn, px, py, _, _, _, _ = _compliant_force(y, crush, scenario, coefficients,
+                                                     target_params, pursuer_params)
+    f1x = f1y = x1 = y1 = f2x = f2y = x2 = y2 = 0.0
+    if fn > 0.0:
+        c1 = cos(target.heading)
+        s1 = sin(target.heading)
+        f1x = c1 * fx + s1 * fy
+        f1y = -s1 * fx + c1 * fy
+        x1, y1 = to_body_frame(target.X, target.Y, target.heading, px, py)
+        c2 = cos(pursuer.heading)
+        s2 = sin(pursuer.heading)
+        f2x = -(c2 * fx + s2 * fy)
+        f2y = -(-s2 * fx + c2 * fy)
+        x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
+    d1 = four_dof_derivatives(target, 0.0, f1x, f1y, x1, y1, scenario.impact_height,
+                              target_params, options.road_friction, options.slip_model)
+    d2 = four_dof_derivatives(pursuer, steer, f2x, f2y, x2, y2, scenario.impact_height,
+                              pursuer_params, options.road_friction, options.slip_model)
+    return _pack(d1, d2)
+
+
+@jit
+def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_params, options,
+              hold_time):
+    """One classical RK4 step of both cars' 4-DOF models with the compliant contact."""
+    k1 = _pair_derivatives(y, time, crush, scenario, coefficients, target_params,
+                           pursuer_params, options, hold_time)
+    k2 = _pair_derivatives(y + 0.5 * h * k1, time + 0.5 * h, crush, scenario, coefficients,
+                           target_params, pursuer_params, options, hold_time)
+    k3 = _pair_derivatives(y + 0.5 * h * k2, time + 0.5 * h, crush, scenario, coefficients,
+                           target_params, pursuer_params, options, hold_time)
+    k4 = _pair_derivatives(y + h * k3, time + h, crush, scenario, coefficients, target_params,
+                           pursuer_params, options, hold_time)
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@jit
+def _bicycle_state_derivatives(z, time, scenario, params, options):
+    """z = (X, Y, heading, vy, yaw_rate) of the pursuer at constant vx = speed."""
+    steer = _pursuer_steer(time, scenario, params, inf)
+    dvy, dr = bicycle_derivatives(scenario.speed, z[3], z[4], steer, params,
+                                  options.road_friction, options.slip_model)
+    dX, dY, dpsi = pose_rates(z[2], scenario.speed, z[3], z[4])
+    return np.array([dX, dY, dpsi, dvy, dr])
+
+
+@jit
+def _bicycle_rk4(z, time, h, scenario, params, options):
+    k1 = _bicycle_state_derivatives(z, time, scenario, params, options)
+    k2 = _bicycle_state_derivatives(z + 0.5 * h * k1, time + 0.5 * h, scenario, params, options)
+    k3 = _bicycle_state_derivatives(z + 0.5 * h * k2, time + 0.5 * h, scenario, params, options)
+    k4 = _bicycle_state_derivatives(z + h * k3, time + h, scenario, params, options)
+    return z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@jit
+def _clearance(z, scenario, target_params, pursuer_params):
+    """Eq. 2 for the pursuer's state z, mirrored for side = -1."""
+    d, xi = corner_geometry(pursuer_params.a + pursuer_params.front_overhang,
+                            pursuer_params.half_width)
+    start_y = -scenario.side * (target_params.half_width + scenario.lateral_clearance
+                                + pursuer_params.half_width)
+    return clearance_eq2(scenario.lateral_clearance, pursuer_params.half_width,
+                         scenario.side * (z[1] - start_y), scenario.side * z[2], d, xi)
+
+
+@jit
+def _window_end_state(state, vx, vy, yaw_rate, roll_rate, duration):
+    """Pose and roll angle after the window by the trapezoid rule on the velocities."""
+    half = 0.5 * duration
+    heading = state.heading + half * (state.yaw_rate + yaw_rate)
+    dX0, dY0, _ = pose_rates(state.heading, state.vx, state.vy, state.yaw_rate)
+    dX1, dY1, _ = pose_rates(heading, vx, vy, yaw_rate)
+    return VehicleState(state.X + half * (dX0 + dX1), state.Y + half * (dY0 + dY1), heading,
+                        vx, vy, yaw_rate, roll_rate,
+                        state.roll_angle + half * (state.roll_rate + roll_rate))
+
+
+@jit
+def _record(out, k, time, y, steer_target, steer_pursuer, gap, force):
+    out.time[k] = time
+    for i in range(8):
+        out.target[k, i] = y[i]
+        out.pursuer[k, i] = y[8 + i]
+    out.target_steer[k] = steer_target
+    out.pursuer_steer[k] = steer_pursuer
+    out.gap[k] = gap
+    out.contact_force[k] = force
+
+
+@jit
+def _write_contact(contacts, k, time, episode, geometry, closing_speed, impulse_x, impulse_y,
+                   pursuer_impulse_x, pursuer_impulse_y, target_pre, target_post, pursuer_pre,
+                   pursuer_post, iterations, residual, duration, model, peak_force):
+    row = ContactRow(
+        time, float(episode), geometry.gamma, geometry.theta2, closing_speed,
+        impulse_x, impulse_y, pursuer_impulse_x, pursuer_impulse_y,
+        geometry.target_x, geometry.target_y, geometry.target_z,
+        geometry.pursuer_x, geometry.pursuer_y, geometry.pursuer_z,
+        target_pre.vx, target_pre.vy, target_pre.yaw_rate, target_pre.roll_rate,
+        target_post.vx, target_post.vy, target_post.yaw_rate, target_post.roll_rate,
+        pursuer_pre.vx, pursuer_pre.vy, pursuer_pre.yaw_rate, pursuer_pre.roll_rate,
+        pursuer_post.vx, pursuer_post.vy, pursuer_post.yaw_rate, pursuer_post.roll_rate,
+        float(iterations), residual, duration, model, peak_force,
+    )
+    for i in range(len(row)):
+        contacts[k, i] = row[i]
+
+
+@jit
+def _geometric_contact(y, px, py, nx, ny, impact_height):
+    """ContactGeometry of a contact found from the outlines (global point and normal)."""
+    target, pursuer = _unpack(y)
+    tx, ty = to_body_frame(target.X, target.Y, target.heading, px, py)
+    qx, qy = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
+    gamma = atan2(ny, nx) - target.heading
+    gamma = atan2(sin(gamma), cos(gamma))
+    return ContactGeometry(tx, ty, impact_height, qx, qy, impact_height, gamma,
+                           pursuer.heading - target.heading)
+
+
+@jit
+def _find_first_contact(scenario, target_params, pursuer_params, options, pre_t, pre_z):
+    """Pre-impact stage: integrate the pursuer's bicycle model until Eq. 2 reaches zero.
+
+    Fills pre_t, pre_z; returns (found, number of samples)."""
+    dt = scenario.time_step
+    z = pre_z[0].copy()
+    t = 0.0
+    k = 0
+    t_limit = scenario.steer_start + scenario.max_time_to_contact
+    while t < t_limit and k < len(pre_t) - 2:
+        z_new = _bicycle_rk4(z, t, dt, scenario, pursuer_params, options)
+        h = dt
+        hit = _clearance(z_new, scenario, target_params, pursuer_params) <= 0.0
+        if hit:
+            lo = 0.0
+            while h - lo > EVENT_TIME_TOLERANCE:
+                mid = 0.5 * (lo + h)
+                z_mid = _bicycle_rk4(z, t, mid, scenario, pursuer_params, options)
+                if _clearance(z_mid, scenario, target_params, pursuer_params) <= 0.0:
+                    h = mid
+                else:
+                    lo = mid
+            z_new = _bicycle_rk4(z, t, h, scenario, pursuer_params, options)
+        z = z_new
+        t += h
+        k += 1
+        pre_z[k] = z
+        pre_t[k] = t
+        if hit:
+            return True, k + 1
+    return False, k + 1
+
+
+@jit
+def run_maneuver(scenario, coefficients, target_params, pursuer_params, options):
+    """Simulate one PIT maneuver; returns a RunOutput (see the module docstring)."""
+    dt = scenario.time_step
+    side = scenario.side
+    speed = scenario.speed
+    n_max = int((scenario.steer_start + scenario.max_time_to_contact
+                 + scenario.duration_after_contact + coefficients.duration) / dt) + 16
+    contacts = np.zeros((scenario.max_contacts, len(CONTACT_FIELDS)))
+    out = RunOutput(STATUS_OK, 0, 0, np.nan, np.zeros(n_max), np.zeros((n_max, 8)),
+                    np.zeros((n_max, 8)), np.zeros(n_max), np.zeros(n_max), np.zeros(n_max),
+                    np.zeros(n_max), contacts)
+
+    # --- 1. pre-impact: the pursuer on the bicycle model, the target straight ------------
+    start_y = -side * (target_params.half_width + scenario.lateral_clearance
+                       + pursuer_params.half_width)
+    pre_t = np.zeros(n_max)
+    pre_z = np.zeros((n_max, 5))
+    pre_z[0, 1] = start_y
+    found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
+                                       pre_z)
+    if not found:
+        return _finish(out, STATUS_NO_CONTACT, 0, 0, np.nan)
+    t_first = pre_t[n_pre - 1]
+
+    # Align the cars longitudinally: the two impact points meet at the first contact.
+    target_point_x = -(target_params.b + scenario.target_impact_offset)
+    pursuer_point_x = pursuer_params.a + scenario.pursuer_impact_offset
+    pursuer_point_y = side * pursuer_params.half_width
+    z = pre_z[n_pre - 1]
+    psi = z[2]
+    pursuer_point_X = z[0] + cos(psi) * pursuer_point_x - sin(psi) * pursuer_point_y
+    shift = speed * t_first + target_point_x - pursuer_point_X
+
+    hold_time = inf
+    if scenario.steering_hold:
+        hold_time = t_first
+    y = np.zeros(16)
+    for i in range(n_pre):
+        zi = pre_z[i]
+        ti = pre_t[i]
+        steer = _pursuer_steer(ti, scenario, pursuer_params, hold_time)
+        dvy, _ = bicycle_derivatives(speed, zi[3], zi[4], steer, pursuer_params,
+                                     options.road_friction, options.slip_model)
+        roll = quasi_static_roll(dvy + speed * zi[4], pursuer_params)
+        y = _pack(VehicleState(speed * ti, 0.0, 0.0, speed, 0.0, 0.0, 0.0, 0.0),
+                  VehicleState(zi[0] + shift, zi[1], zi[2], speed, zi[3], zi[4], 0.0, roll))
+        gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
+        _record(out, i, ti, y, 0.0, steer, gap, 0.0)
+    k = n_pre - 1
+    t = t_first
+
+    # --- 2. the first contact: the collision model (Eqs. 7-14) ---------------------------
+    geometry = ContactGeometry(target_point_x, -side * target_params.half_width,
+                               scenario.impact_height, pursuer_point_x, pursuer_point_y,
+                               scenario.impact_height, side * 0.5 * pi, psi)
+    target, pursuer = _unpack(y)
+    closing, _ = _relative_point_velocity(y, target.X + target_point_x,
+                                          target.Y - side * target_params.half_width,
+                                          0.0, side)
+    steering = (0.0, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time),
+                _pursuer_steer(t + coefficients.duration, scenario, pursuer_params, hold_time))
+    res = solve_impact(target, pursuer, geometry, coefficients, steering, target_params,
+                       pursuer_params, options)
+    duration = coefficients.duration
+    t_post = _window_end_state(target, res.target_vx, res.target_vy, res.target_yaw_rate,
+                               res.target_roll_rate, duration)
+    p_post = _window_end_state(pursuer, res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate,
+                               res.pursuer_roll_rate, duration)
+    normal_impulse = res.impulse_x * cos(geometry.gamma) + res.impulse_y * sin(geometry.gamma)
+    peak = half_sine_force(normal_impulse, duration, 0.5 * duration)
+    if duration == 0.0:
+        peak = inf
+    _write_contact(contacts, 0, t, 0, geometry, closing, res.impulse_x, res.impulse_y,
+                   res.pursuer_impulse_x, res.pursuer_impulse_y, target, t_post, pursuer,
+                   p_post, res.iterations, res.residual, duration, MODEL_COLLISION, peak)
+    if not res.converged:
+        return _finish(out, STATUS_NOT_CONVERGED, k + 1, 1, t_first)
+    y_post = _pack(t_post, p_post)
+    # samples inside the window: states linear in time, force the half-sine pulse
+    j = 1
+    while j * dt < duration - 1e-12 and k < n_max - 3:
+        yj = y + (y_post - y) * (j * dt / duration)
+        gap, _, _, _, _ = _outline_contact_of(yj, target_params, pursuer_params)
+        k += 1
+        _record(out, k, t + j * dt, yj, 0.0,
+                _pursuer_steer(t + j * dt, scenario, pursuer_params, hold_time), gap,
+                half_sine_force(normal_impulse, duration, j * dt))
+        j += 1
+    t = t + duration
+    y = y_post
+    gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
+    k += 1
+    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, 0.0)
+    crush = max(0.0, -gap)
+
+    # --- 3. post-impact: 4-DOF models with compliant successive contacts -----------------
+    t_end = t_first + scenario.duration_after_contact
+    n_contacts = 1
+    episode = 0
+    separated = False
+    active = False
+    force_prev_x = force_prev_y = 0.0
+    impulse_X = impulse_Y = 0.0
+    peak = 0.0
+    start_time = 0.0
+    start_closing = 0.0
+    start_y = y.copy()
+    peak_geometry = geometry
+    peak_headings = (0.0, 0.0)
+    while t < t_end - 1e-12 and k < n_max - 2:
+        h = min(dt, t_end - t)
+        y = _pair_rk4(y, t, h, crush, scenario, coefficients, target_params, pursuer_params,
+                      options, hold_time)
+        t = t + h
+        for i in range(16):
+            if not isfinite(y[i]):
+                return _finish(out, STATUS_NOT_FINITE, k + 1, n_contacts, t_first)
+        fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
+            y, crush, scenario, coefficients, target_params, pursuer_params)
+        k += 1
+        _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap,
+                fn)
+        if gap + crush > scenario.separation_distance:
+            separated = True
+        if fn > 0.0 and not active:
+            if n_contacts >= scenario.max_contacts:
+                return _finish(out, STATUS_TOO_MANY_CONTACTS, k + 1, n_contacts, t_first)
+            if separated:
+                episode += 1
+                separated = False
+            active = True
+            start_time = t - h
+            start_y = out_row(out, k - 1)
+            start_closing = vn
+            impulse_X = 0.5 * h * fx
+            impulse_Y = 0.5 * h * fy
+            peak = 0.0
+        elif active:
+            impulse_X += 0.5 * h * (force_prev_x + fx)
+            impulse_Y += 0.5 * h * (force_prev_y + fy)
+        if active and fn > peak:
+            peak = fn
+            peak_geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
+            peak_headings = (y[2], y[10])
+        if active and (fn <= 0.0 or t >= t_end - 1e-12):
+            active = False
+            _close_compliant(contacts, n_contacts, start_time, episode, peak_geometry,
+                             start_closing, impulse_X, impulse_Y, start_y, y, t - start_time,
+                             peak, peak_headings)
+            n_contacts += 1
+        force_prev_x = fx
+        force_prev_y = fy
+    return _finish(out, STATUS_OK, k + 1, n_contacts, t_first)
+
+
+@jit
+def _finish(out, status, n_samples, n_contacts, first_contact_time):
+    return RunOutput(status, n_samples, n_contacts, first_contact_time, out.time, out.target,
+                     out.pursuer, out.target_steer, out.pursuer_steer, out.gap,
+                     out.contact_force, out.contacts)
+
+
+@jit
+def out_row(out, k):
+    """The packed state of sample k of a RunOutput."""
+    y = np.empty(16)
+    for i in range(8):
+        y[i] = out.target[k, i]
+        y[8 + i] = out.pursuer[k, i]
+    return y
+
+
+@jit
+def _close_compliant(contacts, k, start_time, episode, geometry, closing, impulse_X, impulse_Y,
+                     y_start, y_end, duration, peak, headings):
+    """Write a finished compliant contact: its impulse in both body frames (at the headings
+    of the peak force) and the states at its start and end."""
+    target_pre, pursuer_pre = _unpack(y_start)
+    target_post, pursuer_post = _unpack(y_end)
+    c1 = cos(headings[0])
+    s1 = sin(headings[0])
+    c2 = cos(headings[1])
+    s2 = sin(headings[1])
+    _write_contact(contacts, k, start_time, episode, geometry, closing,
+                   c1 * impulse_X + s1 * impulse_Y, -s1 * impulse_X + c1 * impulse_Y,
+                   -(c2 * impulse_X + s2 * impulse_Y), -(-s2 * impulse_X + c2 * impulse_Y),
+                   target_pre, target_post, pursuer_pre, pursuer_post, 0, 0.0, duration,
+                   MODEL_COMPLIANT, peak)

@@ -1,0 +1,358 @@
+"""Light-impact collision model (Eqs. 7-14, Annex A) with tire forces during the contact.
+
+Twelve unknowns x = (V1x, V1y, O1z, O1x, V2x, V2y, O2z, O2x, Px, Py, P'x, P'y): the post-impact
+body velocities and rates of the target (1) and the pursuer (2), the impulse on the target in
+its frame and on the pursuer in its frame. Eqs. 7-10 for each car integrate Eqs. 3-6 over the
+contact window by the trapezoid rule; Eq. 11 (restitution), Eq. 12 (tangential ratio) and
+Eq. 13 (action = reaction) close the system. It is nonlinear (Erratum e), so it is solved by
+Newton's method starting from the pre-impact states; the first step is the linear solve of
+Eq. 14 with A evaluated at the pre-impact values.
+
+Errata of the printed equations corrected here (DESIGN.md section 3): the restitution row uses
+the full normal velocities of both contact points (b, c, d); the tire integral is
+dt F_pre + dt/2 (F_post - F_pre) (f); the (m_R g h - K_s) phi term of Eq. 6 is integrated (g);
+the tangential impulse opposes the relative sliding (h). Beyond the errata, the restitution
+of Eq. 11 compares the post-impact velocities in the relative heading reached at the end of
+the window (docs/design.md). ``PAPER_LITERAL`` keeps the printed Eqs. 8-12 (with a-e
+corrected).
+"""
+
+from math import cos, pi, sin
+from typing import NamedTuple
+
+import numpy as np
+
+from pitsim.core._jit import jit
+from pitsim.core.tires import SLIP_PAPER
+from pitsim.core.types import GRAVITY
+from pitsim.core.vehicle import axle_forces, linear_axle_forces
+
+CONSISTENT = 0
+PAPER_LITERAL = 1
+LINEAR_INCREMENT = 0  # the paper's linear change of tire force over the window (Erratum i)
+SATURATED = 1  # trapezoid of the saturated tire forces
+
+NEWTON_TOLERANCE = 1e-11  # [m/s or rad/s], residuals are scaled to velocity units
+NEWTON_MAX_ITERATIONS = 50
+
+
+class ImpactResult(NamedTuple):
+    """Post-impact body velocities of both cars and the impulses (SI units)."""
+
+    target_vx: float
+    target_vy: float
+    target_yaw_rate: float
+    target_roll_rate: float
+    pursuer_vx: float
+    pursuer_vy: float
+    pursuer_yaw_rate: float
+    pursuer_roll_rate: float
+    impulse_x: float  # P on the target, target frame [N s]
+    impulse_y: float
+    pursuer_impulse_x: float  # P' on the pursuer, pursuer frame [N s]
+    pursuer_impulse_y: float
+    iterations: int
+    residual: float  # largest scaled residual at the end [m/s or rad/s]
+    converged: bool
+
+
+@jit
+def tire_impulse(pre, post_vx, post_vy, post_yaw_rate, steer_pre, steer_post, duration, params,
+                 options):
+    """Tire impulse over the window: (int F_y dt [N s], int (a F_yf - b F_yr) dt [N m s]).
+
+    Eqs. 8-9. CONSISTENT with LINEAR_INCREMENT: dt F_pre + dt/2 (F_lin,post - F_lin,pre), with
+    F_pre the saturated force of the pre-impact state (Erratum f; the increment is linear as in
+    the paper, Erratum i). CONSISTENT with SATURATED: dt/2 (F_pre + F_post) of saturated forces.
+    PAPER_LITERAL: the printed dt/2 (F_post - F_pre) with the paper's slip form and steering.
+    pre: VehicleState before the window; post_* [m/s, rad/s]; steer_* [rad]; duration [s].
+    """
+    half = 0.5 * duration
+    if options.collision_model == PAPER_LITERAL:
+        f0, r0 = linear_axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params, SLIP_PAPER)
+        f1, r1 = linear_axle_forces(post_vx, post_vy, post_yaw_rate, steer_pre, params,
+                                    SLIP_PAPER)
+        front = half * (f1 - f0)
+        rear = half * (r1 - r0)
+    elif options.impact_tire_law == LINEAR_INCREMENT:
+        fs, rs = axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
+                             options.road_friction, options.slip_model)
+        f0, r0 = linear_axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
+                                    options.slip_model)
+        f1, r1 = linear_axle_forces(post_vx, post_vy, post_yaw_rate, steer_post, params,
+                                    options.slip_model)
+        front = duration * fs + half * (f1 - f0)
+        rear = duration * rs + half * (r1 - r0)
+    else:
+        f0, r0 = axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
+                             options.road_friction, options.slip_model)
+        f1, r1 = axle_forces(post_vx, post_vy, post_yaw_rate, steer_post, params,
+                             options.road_friction, options.slip_model)
+        front = half * (f0 + f1)
+        rear = half * (r0 + r1)
+    return front + rear, params.a * front - params.b * rear
+
+
+@jit
+def window_residual(post, pre, impulse_x, impulse_y, point_x, point_y, point_z, steer_pre,
+                    steer_post, duration, params, options):
+    """Residuals of Eqs. 7-10 for one car, scaled to [m/s] and [rad/s] (4-tuple).
+
+    post: (Vx, Vy, Oz, Ox) [m/s, rad/s] at the end of the window; pre: VehicleState at its
+    start; impulse_x, impulse_y [N s] in the body frame at (point_x, point_y, point_z) [m],
+    z up from the CG; steer_pre, steer_post [rad]; duration [s].
+
+      M (Vx - vx) - M dt/2 (Vy Oz + vy wz) = Px                                          (7)
+      M (Vy - vy) + M dt/2 (Vx Oz + vx wz) - m_R h (Ox - wx) = Py + int F_y dt           (8)
+      I_zz (Oz - wz) + I_xz (Ox - wx) = x_A Py - y_A Px + int (a F_yf - b F_yr) dt       (9)
+      I_xxs (Ox - wx) + I_xz (Oz - wz) - m_R h (Vy - vy) - m_R h dt/2 (Vx Oz + vx wz)
+          = -(h + z_A) Py + dt/2 (m_R g h - K_s)(phi + phi_post) - D_s dt/2 (Ox + wx)   (10)
+
+    with phi_post = phi + dt/2 (wx + Ox); PAPER_LITERAL drops the phi term (Erratum g).
+    """
+    p = params
+    mass = p.mass_rolling + p.mass_nonrolling
+    mrh = p.mass_rolling * p.roll_arm
+    half = 0.5 * duration
+    vx_, vy_, r_, q_ = post
+    tire_y, tire_z = tire_impulse(pre, vx_, vy_, r_, steer_pre, steer_post, duration, p, options)
+    turn = half * (vx_ * r_ + pre.vx * pre.yaw_rate)
+    eq7 = mass * (vx_ - pre.vx) - mass * half * (vy_ * r_ + pre.vy * pre.yaw_rate) - impulse_x
+    eq8 = (mass * (vy_ - pre.vy) + mass * turn - mrh * (q_ - pre.roll_rate)
+           - impulse_y - tire_y)
+    eq9 = (p.yaw_inertia * (r_ - pre.yaw_rate) + p.product_inertia * (q_ - pre.roll_rate)
+           - (point_x * impulse_y - point_y * impulse_x) - tire_z)
+    roll_post = pre.roll_angle + half * (pre.roll_rate + q_)
+    gravity = 0.0
+    if options.collision_model != PAPER_LITERAL:
+        gravity = half * (mrh * GRAVITY - p.roll_stiffness) * (pre.roll_angle + roll_post)
+    eq10 = (p.roll_inertia * (q_ - pre.roll_rate) + p.product_inertia * (r_ - pre.yaw_rate)
+            - mrh * (vy_ - pre.vy) - mrh * turn + (p.roll_arm + point_z) * impulse_y
+            - gravity + p.roll_damping * half * (q_ + pre.roll_rate))
+    return eq7 / mass, eq8 / mass, eq9 / p.yaw_inertia, eq10 / p.roll_inertia
+
+
+@jit
+def contact_relative_velocity(target_vx, target_vy, target_yaw_rate, pursuer_vx, pursuer_vy,
+                              pursuer_yaw_rate, geometry, theta2):
+    """Normal and tangential velocity [m/s] of the target's contact point relative to the
+    pursuer's, (v1 - v2).n and (v1 - v2).t, in the target frame (planar, as in Eq. 11).
+
+    n = (cos G, sin G) points from the pursuer into the target, t = (-sin G, cos G); the
+    pursuer's point velocity is rotated by the relative heading theta2 [rad] into the target
+    frame.
+    """
+    g = geometry
+    u1x = target_vx - target_yaw_rate * g.target_y
+    u1y = target_vy + target_yaw_rate * g.target_x
+    w2x = pursuer_vx - pursuer_yaw_rate * g.pursuer_y
+    w2y = pursuer_vy + pursuer_yaw_rate * g.pursuer_x
+    c = cos(theta2)
+    s = sin(theta2)
+    dx = u1x - (c * w2x - s * w2y)
+    dy = u1y - (s * w2x + c * w2y)
+    cg = cos(g.gamma)
+    sg = sin(g.gamma)
+    return dx * cg + dy * sg, -dx * sg + dy * cg
+
+
+@jit
+def sliding_friction_sign(pre_target, pre_pursuer, geometry, collision_model):
+    """Sign s of Pt = s mu Pn: the tangential impulse on the target opposes its sliding
+    relative to the pursuer (Erratum h); PAPER_LITERAL keeps the printed fixed sign +1."""
+    if collision_model == PAPER_LITERAL:
+        return 1.0
+    _, tangential = contact_relative_velocity(
+        pre_target.vx, pre_target.vy, pre_target.yaw_rate, pre_pursuer.vx, pre_pursuer.vy,
+        pre_pursuer.yaw_rate, geometry, geometry.theta2)
+    if tangential > 0.0:
+        return -1.0
+    if tangential < 0.0:
+        return 1.0
+    return 0.0
+
+
+@jit
+def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
+                    target_params, pursuer_params, options, friction_sign):
+    """The 12 residuals of Eqs. 7-13 (Eq. 14), scaled to velocity units.
+
+    x: the 12 unknowns; pre_*: VehicleState before the window; geometry: ContactGeometry;
+    coefficients: ImpactCoefficients; steering: (target pre, target post, pursuer pre,
+    pursuer post) road-wheel angles [rad]; friction_sign: from ``sliding_friction_sign``.
+    """
+    g = geometry
+    out = np.empty(12)
+    ct = cos(g.theta2)
+    st = sin(g.theta2)
+    cg = cos(g.gamma)
+    sg = sin(g.gamma)
+    px, py, ppx, ppy = x[8], x[9], x[10], x[11]
+    res = window_residual((x[0], x[1], x[2], x[3]), pre_target, px, py, g.target_x, g.target_y,
+                          g.target_z, steering[0], steering[1], coefficients.duration,
+                          target_params, options)
+    for i in range(4):
+        out[i] = res[i]
+    res = window_residual((x[4], x[5], x[6], x[7]), pre_pursuer, ppx, ppy, g.pursuer_x,
+                          g.pursuer_y, g.pursuer_z, steering[2], steering[3],
+                          coefficients.duration, pursuer_params, options)
+    for i in range(4):
+        out[4 + i] = res[i]
+    mass = target_params.mass_rolling + target_params.mass_nonrolling
+    # Eq. 13: P = -R(theta_2) P'
+    out[8] = (px + ct * ppx - st * ppy) / mass
+    out[9] = (py + st * ppx + ct * ppy) / mass
+    # Eq. 11: (V1n - V2n) = -e (v1n - v2n). The post-impact velocities are compared in the
+    # relative heading at the end of the window (trapezoid of the yaw rates), where the cars
+    # separate; PAPER_LITERAL keeps theta_2 of the instant of contact.
+    theta2_post = g.theta2
+    if options.collision_model != PAPER_LITERAL:
+        theta2_post += 0.5 * coefficients.duration * (
+            pre_pursuer.yaw_rate + x[6] - pre_target.yaw_rate - x[2])
+    post_normal, _ = contact_relative_velocity(x[0], x[1], x[2], x[4], x[5], x[6], g,
+                                               theta2_post)
+    pre_normal, _ = contact_relative_velocity(
+        pre_target.vx, pre_target.vy, pre_target.yaw_rate, pre_pursuer.vx, pre_pursuer.vy,
+        pre_pursuer.yaw_rate, g, g.theta2)
+    out[10] = post_normal + coefficients.restitution * pre_normal
+    # Eq. 12: Pt = s mu Pn
+    normal = px * cg + py * sg
+    tangential = -px * sg + py * cg
+    out[11] = (tangential - friction_sign * coefficients.tangential_ratio * normal) / mass
+    return out
+
+
+@jit
+def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
+                 pursuer_params, options):
+    """Solve the collision model (Eq. 14) by Newton's method; returns an ImpactResult.
+
+    Starts from the pre-impact states with zero impulse, so the first step is the linear solve
+    with A at the pre-impact values; the Jacobian is by central differences. Converged when the
+    largest scaled residual is below NEWTON_TOLERANCE; ``converged`` is False otherwise.
+    """
+    sign = sliding_friction_sign(pre_target, pre_pursuer, geometry, options.collision_model)
+    x = np.zeros(12)
+    x[0], x[1], x[2], x[3] = pre_target.vx, pre_target.vy, pre_target.yaw_rate, \
+        pre_target.roll_rate
+    x[4], x[5], x[6], x[7] = pre_pursuer.vx, pre_pursuer.vy, pre_pursuer.yaw_rate, \
+        pre_pursuer.roll_rate
+    jac = np.empty((12, 12))
+    iterations = 0
+    residual = np.inf
+    while True:
+        f = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
+                            target_params, pursuer_params, options, sign)
+        residual = np.max(np.abs(f))
+        if residual < NEWTON_TOLERANCE or iterations >= NEWTON_MAX_ITERATIONS \
+                or not np.isfinite(residual):
+            break
+        for j in range(12):
+            h = 1e-6 * (1.0 + abs(x[j]))
+            keep = x[j]
+            x[j] = keep + h
+            up = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
+                                 target_params, pursuer_params, options, sign)
+            x[j] = keep - h
+            down = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients,
+                                   steering, target_params, pursuer_params, options, sign)
+            x[j] = keep
+            for i in range(12):
+                jac[i, j] = (up[i] - down[i]) / (2.0 * h)
+        x = x - np.linalg.solve(jac, f)
+        iterations += 1
+    return ImpactResult(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10],
+                        x[11], iterations, residual, residual < NEWTON_TOLERANCE)
+
+
+@jit
+def vehicle_window(pre, impulse_x, impulse_y, point_x, point_y, point_z, steer_pre, steer_post,
+                   duration, params, options):
+    """Response of one car over a collision window to a known impulse (Eqs. 7-10).
+
+    Returns ((Vx, Vy, Oz, Ox) [m/s, rad/s], converged). With zero impulse it is one implicit
+    trapezoid step of Eqs. 3-6, the property that Erratum f is about.
+    """
+    x = np.array([pre.vx, pre.vy, pre.yaw_rate, pre.roll_rate])
+    jac = np.empty((4, 4))
+    f = np.empty(4)
+    for _ in range(NEWTON_MAX_ITERATIONS):
+        res = window_residual((x[0], x[1], x[2], x[3]), pre, impulse_x, impulse_y, point_x,
+                              point_y, point_z, steer_pre, steer_post, duration, params, options)
+        for i in range(4):
+            f[i] = res[i]
+        if np.max(np.abs(f)) < NEWTON_TOLERANCE:
+            return (x[0], x[1], x[2], x[3]), True
+        for j in range(4):
+            h = 1e-6 * (1.0 + abs(x[j]))
+            xp = x.copy()
+            xp[j] += h
+            xm = x.copy()
+            xm[j] -= h
+            up = window_residual((xp[0], xp[1], xp[2], xp[3]), pre, impulse_x, impulse_y,
+                                 point_x, point_y, point_z, steer_pre, steer_post, duration,
+                                 params, options)
+            down = window_residual((xm[0], xm[1], xm[2], xm[3]), pre, impulse_x, impulse_y,
+                                   point_x, point_y, point_z, steer_pre, steer_post, duration,
+                                   params, options)
+            for i in range(4):
+                jac[i, j] = (up[i] - down[i]) / (2.0 * h)
+        x = x - np.linalg.solve(jac, f)
+    return (x[0], x[1], x[2], x[3]), False
+
+
+@jit
+def half_sine_force(impulse, duration, time):
+    """Contact force [N] implied by an impulse [N s] spread over the window [s].
+
+    F(t) = pi P / (2 dt) sin(pi t / dt) for 0 <= t <= dt (zero outside): a half-sine pulse,
+    the usual shape of a light impact, whose integral is P. Its peak is pi P / (2 dt).
+    """
+    if duration <= 0.0 or time < 0.0 or time > duration:
+        return 0.0
+    return pi * impulse / (2.0 * duration) * sin(pi * time / duration)
+
+
+@jit
+def compliant_contact_gains(effective_mass, restitution, duration):
+    """Stiffness [N/m] and damping [N s/m] of a linear spring-dashpot contact whose isolated
+    impact lasts ``duration`` [s] and ends with restitution ``restitution`` [-].
+
+    For a damped oscillator of mass m_eff: e = exp(-zeta pi / sqrt(1 - zeta^2)) and the contact
+    lasts pi / omega_d, so zeta = -ln e / sqrt(pi^2 + ln^2 e), omega_n = pi / (T sqrt(1 - zeta^2)),
+    k = m_eff omega_n^2 and c = 2 zeta m_eff omega_n (e.g. Goldsmith, Impact, 1960; the
+    Kelvin-Voigt contact of discrete-element methods). Restitution is floored at 1e-3.
+    """
+    e = max(restitution, 1e-3)
+    log_e = np.log(e)
+    zeta = -log_e / np.sqrt(pi * pi + log_e * log_e)
+    omega_n = pi / (duration * np.sqrt(1.0 - zeta * zeta))
+    return effective_mass * omega_n * omega_n, 2.0 * zeta * effective_mass * omega_n
+
+
+@jit
+def compliant_contact_force(penetration, penetration_rate, tangential_speed, stiffness, damping,
+                            tangential_ratio, sliding_speed):
+    """Normal and tangential contact force [N] of the compliant re-contact model.
+
+    F_n = max(0, k delta + c d(delta)/dt) for penetration delta > 0 [m] (no pull), and
+    F_t = -mu F_n tanh(v_t / v_s): the inter-vehicle friction of Eq. 12 (mu = Pt/Pn) opposing
+    the tangential sliding speed v_t [m/s], regularised over sliding_speed v_s [m/s].
+    """
+    if penetration <= 0.0:
+        return 0.0, 0.0
+    normal = stiffness * penetration + damping * penetration_rate
+    if normal <= 0.0:
+        return 0.0, 0.0
+    return normal, -tangential_ratio * normal * np.tanh(tangential_speed / sliding_speed)
+
+
+@jit
+def planar_effective_mass(mass_1, yaw_inertia_1, arm_1, mass_2, yaw_inertia_2, arm_2):
+    """Effective mass [kg] of two planar bodies along a contact normal.
+
+    1/m_eff = 1/M1 + (r1 x n)^2/I1 + 1/M2 + (r2 x n)^2/I2, with arm_i = r_i x n [m].
+    """
+    inverse = (1.0 / mass_1 + arm_1 * arm_1 / yaw_inertia_1 + 1.0 / mass_2
+               + arm_2 * arm_2 / yaw_inertia_2)
+    return 1.0 / inverse

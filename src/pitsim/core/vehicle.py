@@ -1,0 +1,131 @@
+"""Vehicle models: the 2-DOF bicycle (pre-impact) and the 4-DOF long/lat/yaw/roll model (Eqs. 3-6).
+
+Body frame ISO 8855: x forward, y left, z up. The impact force acts at (x_A, y_A, z_A) with
+z_A measured upwards from the CG; the paper's roll moment F_y (z_A - h) is written for z_A
+measured downwards, so here it reads -(h + z_A) F_y (zero for a force at the roll axis).
+"""
+
+from math import cos, sin
+
+from pitsim.core._jit import jit
+from pitsim.core.tires import axle_force_limits, saturated_linear_force, slip_angle
+from pitsim.core.types import GRAVITY, VehicleState
+
+
+@jit
+def axle_forces(vx, vy, yaw_rate, steer, params, road_friction, slip_model):
+    """Saturated lateral forces of the front and rear axle, F_yf and F_yr [N] (Eq. 4).
+
+    vx, vy [m/s], yaw_rate [rad/s]: body motion; steer [rad]: front road-wheel angle.
+    """
+    mass = params.mass_rolling + params.mass_nonrolling
+    limit_front, limit_rear = axle_force_limits(mass, params.a, params.b, road_friction)
+    alpha_front = slip_angle(vx, vy + params.a * yaw_rate, steer, slip_model)
+    alpha_rear = slip_angle(vx, vy - params.b * yaw_rate, 0.0, slip_model)
+    return (
+        saturated_linear_force(alpha_front, params.cornering_front, limit_front),
+        saturated_linear_force(alpha_rear, params.cornering_rear, limit_rear),
+    )
+
+
+@jit
+def linear_axle_forces(vx, vy, yaw_rate, steer, params, slip_model):
+    """Unsaturated lateral axle forces C alpha [N]: the paper's increment in Eqs. 8-9."""
+    alpha_front = slip_angle(vx, vy + params.a * yaw_rate, steer, slip_model)
+    alpha_rear = slip_angle(vx, vy - params.b * yaw_rate, 0.0, slip_model)
+    return params.cornering_front * alpha_front, params.cornering_rear * alpha_rear
+
+
+@jit
+def bicycle_derivatives(vx, vy, yaw_rate, steer, params, road_friction, slip_model):
+    """2-DOF bicycle model at constant speed: (dvy/dt [m/s^2], dyaw_rate/dt [rad/s^2]).
+
+    M (dvy/dt + vx r) = F_yf + F_yr,  I_zz dr/dt = a F_yf - b F_yr  (Eqs. 4-5 without roll and
+    impact force), with the saturated axle law of Eq. 4. Used for the pre-impact pursuer.
+    """
+    mass = params.mass_rolling + params.mass_nonrolling
+    front, rear = axle_forces(vx, vy, yaw_rate, steer, params, road_friction, slip_model)
+    dvy = (front + rear) / mass - vx * yaw_rate
+    dyaw = (params.a * front - params.b * rear) / params.yaw_inertia
+    return dvy, dyaw
+
+
+@jit
+def quasi_static_roll(lateral_acceleration, params):
+    """Roll angle [rad] at which the suspension balances a lateral acceleration [m/s^2].
+
+    From Eq. 6 with the roll rate and its derivative zero: phi = m_R h a_y / (K_s - m_R g h).
+    Hands the bicycle model's state over to the 4-DOF model at the first contact.
+    """
+    mrh = params.mass_rolling * params.roll_arm
+    return mrh * lateral_acceleration / (params.roll_stiffness - mrh * GRAVITY)
+
+
+@jit
+def pose_rates(heading, vx, vy, yaw_rate):
+    """Global kinematics: (dX/dt, dY/dt [m/s], dpsi/dt [rad/s]) of a body moving at (vx, vy)."""
+    c = cos(heading)
+    s = sin(heading)
+    return c * vx - s * vy, s * vx + c * vy, yaw_rate
+
+
+@jit
+def four_dof_derivatives(
+    state, steer, force_x, force_y, point_x, point_y, point_z, params, road_friction, slip_model
+):
+    """Time derivative of a VehicleState under the 4-DOF model (Eqs. 3-6).
+
+    state: VehicleState; steer [rad]: front road-wheel angle; force_x, force_y [N]: external
+    (impact) force in the body frame at (point_x, point_y, point_z) [m] from the CG, z up.
+
+      M (dvx - vy r)                 = F_x                                     (3)
+      M (dvy + vx r) - m_R h dp      = F_y + F_yf + F_yr                       (4)
+      I_zz dr + I_xz dp              = x_A F_y - y_A F_x + a F_yf - b F_yr      (5)
+      I_xxs dp + I_xz dr - m_R h (dvy + vx r) = -(h + z_A) F_y + (m_R g h - K_s) phi - D_s p (6)
+
+    with r the yaw rate and p the roll rate. The coupled (vy, r, p) equations share one
+    symmetric mass matrix, solved here in closed form.
+    """
+    p = params
+    mass = p.mass_rolling + p.mass_nonrolling
+    mrh = p.mass_rolling * p.roll_arm
+    vx = state.vx
+    vy = state.vy
+    r = state.yaw_rate
+    front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
+
+    dvx = vy * r + force_x / mass
+    rhs_y = force_y + front + rear - mass * vx * r
+    rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear
+    rhs_x = (
+        -(p.roll_arm + point_z) * force_y
+        + (mrh * GRAVITY - p.roll_stiffness) * state.roll_angle
+        - p.roll_damping * state.roll_rate
+        + mrh * vx * r
+    )
+    dvy, dr, dp = _solve_roll_yaw_mass_matrix(
+        mass, mrh, p.yaw_inertia, p.product_inertia, p.roll_inertia, rhs_y, rhs_z, rhs_x
+    )
+    dX, dY, dpsi = pose_rates(state.heading, vx, vy, r)
+    return VehicleState(dX, dY, dpsi, dvx, dvy, dr, dp, state.roll_rate)
+
+
+@jit
+def _solve_roll_yaw_mass_matrix(mass, mrh, izz, ixz, ixxs, rhs_y, rhs_z, rhs_x):
+    """Solve [[M, 0, -mRh], [0, Izz, Ixz], [-mRh, Ixz, Ixxs]] (dvy, dr, dp) = rhs (Eqs. 4-6)."""
+    det = mass * (izz * ixxs - ixz * ixz) - mrh * mrh * izz
+    dvy = ((izz * ixxs - ixz * ixz) * rhs_y - mrh * ixz * rhs_z + mrh * izz * rhs_x) / det
+    dr = (-mrh * ixz * rhs_y + (mass * ixxs - mrh * mrh) * rhs_z - mass * ixz * rhs_x) / det
+    dp = (mrh * izz * rhs_y - mass * ixz * rhs_z + mass * izz * rhs_x) / det
+    return dvy, dr, dp
+
+
+@jit
+def steady_state_sideslip_weight(vx, params):
+    """W(vx) = vy/r at steady state of the linear bicycle model [m] (Eq. 16).
+
+    W = b - a M vx^2 / (L C_r); it converts the yaw rate into m/s in the index J (Eq. 15).
+    """
+    mass = params.mass_rolling + params.mass_nonrolling
+    wheelbase = params.a + params.b
+    return params.b - params.a * mass * vx * vx / (wheelbase * params.cornering_rear)

@@ -1,0 +1,197 @@
+"""The command line: ``pitsim run`` and ``pitsim impact``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pitsim.config import ConfigError, load_scenario, parse_assignment, scenario_help
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def _keys_epilog() -> str:
+    lines = ["Scenario keys (TOML file or --set KEY=VALUE; a bare number is in the unit shown, "
+             "a string may carry its own unit, e.g. --set speed='50 mph'):", ""]
+    for name, unit, default, description in scenario_help():
+        unit_text = f" [{unit}]" if unit else ""
+        lines.append(f"  {name}{unit_text} = {default}: {description}")
+    return "\n\n".join(lines)
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Vehicle dynamics of the Precision Immobilization Technique (PIT).")
+
+
+def _fail(message: str, code: int = 2) -> None:
+    for line in str(message).splitlines():
+        err_console.print(f"error: {line}", style="bold red", markup=False, highlight=False)
+    raise typer.Exit(code)
+
+
+def _write_atomic(path: Path, writer) -> None:
+    """Write through a temporary file in the same folder, so no half-written file is left."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        writer(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _write_json(path: Path, data: dict) -> None:
+    def write(tmp: Path) -> None:
+        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+
+    _write_atomic(path, write)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    raise TypeError(f"cannot write {type(value)} to JSON")
+
+
+def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="") as stream:
+            w = csv.writer(stream)
+            w.writerow(columns)
+            for row in zip(*columns.values(), strict=True):
+                w.writerow(f"{v:.9g}" for v in row)
+
+    _write_atomic(path, write)
+
+
+def _summary_table(result) -> Table:
+    m = result.metrics
+    deg = math.degrees
+    table = Table(title="PIT maneuver: target response", show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    rows = [
+        ("first contact", f"{m.first_contact_time_s:.4f}", "s"),
+        ("yaw-rate index (post-impact target yaw rate)", f"{deg(m.yaw_rate_index_rad_s):.2f}",
+         "deg/s"),
+        ("peak |target yaw rate|", f"{deg(m.peak_yaw_rate_rad_s):.2f}", "deg/s"),
+        ("target heading change at the end", f"{deg(m.heading_change_rad):.1f}", "deg"),
+        ("peak J (Eq. 15)", f"{m.peak_j_m_s:.2f}", "m/s"),
+        ("contact episodes / impulses", f"{m.n_episodes} / {m.n_impulses}", ""),
+        ("max outline overlap", f"{100 * m.max_overlap_m:.1f}", "cm"),
+        ("spun out (|heading change| > 90 deg)", "yes" if m.spin_out else "no", ""),
+    ]
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+@app.command(epilog=_keys_epilog())
+def run(
+    scenario: Annotated[Path | None, typer.Argument(
+        help="scenario TOML file; omitted: the paper's nominal case")] = None,
+    assignments: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", help="override a scenario key (repeatable)")] = None,
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-out"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Simulate one PIT maneuver; write summary.json, timeseries.csv, trajectory.png and
+    states.png into --out."""
+    from pitsim.plots import plot_states, plot_trajectory
+    from pitsim.simulate import SimulationError, simulate
+
+    try:
+        overrides = dict(parse_assignment(a) for a in assignments or [])
+        chosen = load_scenario(scenario, overrides)
+        if not quiet:
+            console.print("simulating (the first run compiles the core, ~20 s) ...",
+                          style="dim")
+        result = simulate(chosen)
+    except (ConfigError, SimulationError) as exc:
+        _fail(str(exc))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
+    _write_json(out / "summary.json", result.summary())
+    _write_csv(out / "timeseries.csv", result.timeseries())
+    _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
+    _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+    if not quiet:
+        console.print(_summary_table(result))
+        console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")
+
+
+@app.command()
+def impact(
+    case: Annotated[Path, typer.Argument(help="impact TOML file (see examples/impact.toml)")],
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+) -> None:
+    """Solve the collision model of equations 7-14 alone for given pre-impact states."""
+    from pitsim.config import load_impact_case
+    from pitsim.simulate import solve_impact_case
+
+    try:
+        result = solve_impact_case(load_impact_case(case))
+    except ConfigError as exc:
+        _fail(str(exc))
+    if as_json:
+        console.print_json(json.dumps(result, default=_json_default))
+        return
+    table = Table(title=f"Collision model: {case}")
+    table.add_column("quantity")
+    table.add_column("target", justify="right")
+    table.add_column("pursuer", justify="right")
+    table.add_column("unit")
+    t, p = result["target"], result["pursuer"]
+    for key, label, unit, scale in (
+            ("vx", "vx", "m/s", 1.0), ("vy", "vy", "m/s", 1.0),
+            ("yaw_rate", "yaw rate", "deg/s", 180 / math.pi),
+            ("roll_rate", "roll rate", "deg/s", 180 / math.pi)):
+        table.add_row(f"pre  {label}", f"{t['pre'][key] * scale:.4f}",
+                      f"{p['pre'][key] * scale:.4f}", unit)
+        table.add_row(f"post {label}", f"{t['post'][key] * scale:.4f}",
+                      f"{p['post'][key] * scale:.4f}", unit)
+    table.add_row("impulse x (own frame)", f"{t['impulse_x_N_s']:.2f}",
+                  f"{p['impulse_x_N_s']:.2f}", "N s")
+    table.add_row("impulse y (own frame)", f"{t['impulse_y_N_s']:.2f}",
+                  f"{p['impulse_y_N_s']:.2f}", "N s")
+    console.print(table)
+    s = result["solver"]
+    console.print(
+        f"Pn = {result['normal_impulse_N_s']:.2f} N s, Pt = "
+        f"{result['tangential_impulse_N_s']:.2f} N s, peak force (half-sine) = "
+        f"{result['peak_force_N'] / 1000:.2f} kN; Newton: {s['iterations']} iterations, "
+        f"residual {s['residual']:.1e}")
+
+
+def main() -> None:
+    """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        err_console.print("interrupted", style="bold red")
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

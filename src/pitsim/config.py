@@ -1,0 +1,394 @@
+"""Validated configuration: the Vehicle and Scenario models, units parsed at this boundary.
+
+Every quantity field accepts a bare number in the unit listed in its help (the paper's unit:
+deg/s for the steering rate, SI for the rest) or a string with its own unit ("40 mph"). After
+validation every value is SI (radians, m/s, ...). Bad input raises ConfigError with one line per
+problem naming the key and its allowed range.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import annotated_types
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+from pitsim.core.types import GRAVITY, VehicleParams
+from pitsim.units import from_si, to_si
+
+
+class ConfigError(ValueError):
+    """Invalid user input; the message is meant to be shown as it is."""
+
+
+@dataclass(frozen=True)
+class Unit:
+    """The unit a person gives a field in, and the SI unit it is stored in."""
+
+    input: str
+    si: str
+
+
+def quantity(input_unit: str, si_unit: str | None = None) -> Any:
+    """A float field given in ``input_unit`` (or a string with units) and stored in SI."""
+    si = si_unit or input_unit
+    return Annotated[float, Unit(input_unit, si), BeforeValidator(lambda v: to_si(v, input_unit, si))]
+
+
+Meters = quantity("m")
+Seconds = quantity("s")
+Ratio = quantity("dimensionless")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Vehicle(_Model):
+    """Parameters of one car: Table 1 of the paper and its body outline."""
+
+    name: str = "custom"
+    description: str = ""
+    source: str = Field("", description="where the values come from")
+    a: Meters = Field(gt=0, le=5, description="CG to front axle")
+    b: Meters = Field(gt=0, le=5, description="CG to rear axle")
+    cornering_stiffness_front: quantity("N/rad", "N") = Field(
+        gt=0, le=1e7, description="cornering stiffness of the front axle, C_f")
+    cornering_stiffness_rear: quantity("N/rad", "N") = Field(
+        gt=0, le=1e7, description="cornering stiffness of the rear axle, C_r")
+    roll_damping: quantity("N*m*s/rad", "N*m*s") = Field(
+        ge=0, le=1e6, description="suspension roll damping, D_s")
+    roll_stiffness: quantity("N*m/rad", "N*m") = Field(
+        gt=0, le=1e8, description="suspension roll stiffness, K_s")
+    roll_arm: Meters = Field(ge=0, le=3, description="sprung-mass CG above the roll axis, h")
+    cg_height: Meters = Field(gt=0, le=3, description="CG above ground, h_CG")
+    steering_ratio: Ratio = Field(gt=0, le=100, description="steering ratio i_SW")
+    roll_inertia: quantity("kg*m^2") = Field(
+        gt=0, le=1e6, description="sprung-mass roll inertia about the roll axis, I_xxs")
+    product_inertia: quantity("kg*m^2") = Field(
+        ge=-1e5, le=1e5, description="sprung-mass product of inertia, I_xz")
+    yaw_inertia: quantity("kg*m^2") = Field(gt=0, le=1e7, description="yaw inertia, I_zz")
+    mass_nonrolling: quantity("kg") = Field(ge=0, le=1e5, description="non-rolling mass, m_NR")
+    mass_rolling: quantity("kg") = Field(gt=0, le=1e5, description="rolling mass, m_R")
+    half_width: Meters = Field(gt=0, le=3, description="half of the body width, HW")
+    front_overhang: Meters = Field(ge=0, le=5, description="body ahead of the front axle")
+    rear_overhang: Meters = Field(ge=0, le=5, description="body behind the rear axle")
+    max_steering_wheel_angle: quantity("deg", "rad") = Field(
+        math.radians(540), gt=0, le=math.radians(3600), description="steering lock at the wheel")
+
+    @property
+    def mass(self) -> float:
+        """Total mass M = m_R + m_NR [kg]."""
+        return self.mass_rolling + self.mass_nonrolling
+
+    def params(self) -> VehicleParams:
+        """The core's named parameters (SI)."""
+        return VehicleParams(
+            a=self.a, b=self.b, cornering_front=self.cornering_stiffness_front,
+            cornering_rear=self.cornering_stiffness_rear, roll_damping=self.roll_damping,
+            roll_stiffness=self.roll_stiffness, roll_arm=self.roll_arm, cg_height=self.cg_height,
+            steering_ratio=self.steering_ratio, roll_inertia=self.roll_inertia,
+            product_inertia=self.product_inertia, yaw_inertia=self.yaw_inertia,
+            mass_nonrolling=self.mass_nonrolling, mass_rolling=self.mass_rolling,
+            half_width=self.half_width, front_overhang=self.front_overhang,
+            rear_overhang=self.rear_overhang,
+            max_steering_wheel_angle=self.max_steering_wheel_angle)
+
+    def check_consistency(self, label: str) -> None:
+        """Physical consistency beyond single-field ranges (raises ConfigError)."""
+        mrh = self.mass_rolling * self.roll_arm
+        if self.roll_stiffness <= mrh * GRAVITY:
+            raise ConfigError(
+                f"{label}: roll_stiffness = {self.roll_stiffness:g} N*m/rad must exceed "
+                f"m_R g h = {mrh * GRAVITY:.0f} N*m/rad, or the body falls over on its springs")
+        # the mass matrix of Eqs. 4-6 must be positive definite
+        det2 = self.yaw_inertia * self.roll_inertia - self.product_inertia**2
+        det3 = self.mass * det2 - mrh**2 * self.yaw_inertia
+        if det2 <= 0 or det3 <= 0:
+            raise ConfigError(
+                f"{label}: the inertias are inconsistent (the mass matrix of Eqs. 4-6 is not "
+                f"positive definite): need I_zz I_xxs > I_xz^2 and M (I_zz I_xxs - I_xz^2) > "
+                f"(m_R h)^2 I_zz")
+
+
+Side = Literal["right", "left"]
+CollisionModel = Literal["consistent", "paper_literal"]
+ImpactTireLaw = Literal["linear_increment", "saturated"]
+SlipModel = Literal["bounded", "paper"]
+SteeringAfterContact = Literal["continue", "hold"]
+
+
+class Scenario(_Model):
+    """One PIT maneuver. Defaults are the paper's nominal case."""
+
+    speed: quantity("m/s") = Field(17.88, gt=0, le=70, description=(
+        "initial speed of both cars (40 mph)"))
+    lateral_clearance: Meters = Field(0.8, gt=0, le=5, description=(
+        "initial gap between the pursuer's left side and the target's right side, Delta Y"))
+    steering_rate: quantity("deg/s", "rad/s") = Field(math.radians(260), gt=0,
+                                                      le=math.radians(2000), description=(
+        "pursuer's steering-wheel rate towards the target, k_delta (Eq. 1)"))
+    steer_start: Seconds = Field(2.0, ge=0, le=600, description="time the pursuer starts to steer")
+    restitution: Ratio = Field(0.45, ge=0, le=1, description="coefficient of restitution e")
+    tangential_ratio: Ratio = Field(0.12, ge=0, le=1, description=(
+        "coefficient of tangential interaction mu = Pt/Pn"))
+    road_friction: Ratio = Field(0.8, gt=0, le=1.5, description="road adhesion coefficient mu_R")
+    collision_duration: Seconds = Field(0.1, ge=0, le=0.5, description=(
+        "collision window Delta t; 0 is the impulsive limit"))
+    target_impact_offset: Meters = Field(0.9, ge=0, le=5, description=(
+        "first contact behind the target's rear axle"))
+    pursuer_impact_offset: Meters = Field(0.8, ge=0, le=5, description=(
+        "first contact ahead of the pursuer's front axle"))
+    impact_height: Meters = Field(0.0, ge=-2, le=2, description=(
+        "contact height above each car's CG"))
+    side: Side = Field("right", description="the target's rear quarter that is struck")
+    collision_model: CollisionModel = Field("consistent", description=(
+        "collision model: errata corrected, or the printed Eqs. 8-12"))
+    impact_tire_law: ImpactTireLaw = Field("linear_increment", description=(
+        "tire forces in the collision window: the paper's linear increment, or saturated"))
+    slip_model: SlipModel = Field("bounded", description=(
+        "tire slip: bounded at large angles and vx <= 0, or the paper's delta - v/u"))
+    pursuer_steering_after_contact: SteeringAfterContact = Field("continue", description=(
+        "the pursuer keeps ramping its steering, or holds the angle reached at contact"))
+    duration_after_contact: Seconds = Field(3.0, gt=0, le=600, description=(
+        "simulated time after the first contact"))
+    target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
+    pursuer_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
+    time_step: Seconds = Field(1e-3, gt=0, le=0.01, description="RK4 integration step")
+    output_interval: Seconds = Field(0.01, ge=0, le=1, description=(
+        "sampling of timeseries.csv (0: every integration step)"))
+    separation_distance: Meters = Field(0.02, gt=0, le=1, description=(
+        "gap between the dented outlines that ends a contact episode"))
+    recontact_duration: Seconds = Field(0.0, ge=0, le=0.5, description=(
+        "duration of an isolated successive (compliant) contact; 0: collision_duration, "
+        "or 0.01 s in the impulsive limit"))
+    max_time_to_contact: Seconds = Field(10.0, gt=0, le=600, description=(
+        "give up when the pursuer has not reached the target this long after steer_start"))
+
+    def resolved_recontact_duration(self) -> float:
+        """[s] Duration of the compliant successive contacts."""
+        if self.recontact_duration > 0:
+            return self.recontact_duration
+        return self.collision_duration if self.collision_duration > 0 else 0.01
+
+
+# --- loading --------------------------------------------------------------------------------
+
+def _unit_of(field) -> Unit | None:
+    for item in field.metadata:
+        if isinstance(item, Unit):
+            return item
+    return None
+
+
+def _bounds_text(field) -> str:
+    unit = _unit_of(field)
+    shown = unit.input if unit and unit.input != "dimensionless" else ""
+    parts = []
+    lower = upper = None
+    for item in field.metadata:
+        if isinstance(item, annotated_types.Gt):
+            lower = (">", item.gt)
+        elif isinstance(item, annotated_types.Ge):
+            lower = (">=", item.ge)
+        elif isinstance(item, annotated_types.Lt):
+            upper = ("<", item.lt)
+        elif isinstance(item, annotated_types.Le):
+            upper = ("<=", item.le)
+
+    def show(value):
+        if unit:
+            value = from_si(value, unit.input, unit.si)
+        return f"{value:g}" + (f" {shown}" if shown else "")
+
+    if lower and upper and lower[0] == ">=" and upper[0] == "<=":
+        return f"between {show(lower[1])} and {show(upper[1])}"
+    for bound in (lower, upper):
+        if bound:
+            parts.append(f"{bound[0]} {show(bound[1])}")
+    return " and ".join(parts)
+
+
+def format_validation_error(exc: ValidationError, model: type[BaseModel], where: str,
+                            data: dict) -> str:
+    """One line per problem, naming the key, the value as given and what it allows."""
+    lines = []
+    known = list(model.model_fields)
+    for err in exc.errors():
+        name = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        field = model.model_fields.get(str(err["loc"][0])) if err["loc"] else None
+        given = data.get(err["loc"][0], err.get("input")) if err["loc"] else err.get("input")
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            lines.append(f"{where}: unknown key '{name}'{hint} (known keys: {', '.join(known)})")
+        elif kind == "missing":
+            lines.append(f"{where}: missing key '{name}' ({_describe(field)})")
+        elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+            lines.append(f"{where}: {name} = {given!r} is out of range: must be "
+                         f"{_bounds_text(field)}")
+        elif kind == "literal_error":
+            lines.append(f"{where}: {name} = {given!r}: must be {err['ctx']['expected']}")
+        elif kind == "value_error":
+            lines.append(f"{where}: {name}: {err['ctx']['error']}")
+        else:
+            lines.append(f"{where}: {name} = {given!r}: {err['msg']}")
+    return "\n".join(lines)
+
+
+def _describe(field) -> str:
+    if field is None:
+        return ""
+    unit = _unit_of(field)
+    return f"{field.description}" + (f", in {unit.input}" if unit else "")
+
+
+def _validate(model: type[BaseModel], data: dict, where: str):
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, model, where, data)) from None
+
+
+def read_toml(path: str | Path) -> dict:
+    """Parse a TOML file, turning every failure into a ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such file")
+    try:
+        with path.open("rb") as stream:
+            return tomllib.load(stream)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not a valid TOML file ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+
+
+def vehicle_presets() -> list[str]:
+    """Names of the vehicle files shipped with pitsim."""
+    folder = resources.files("pitsim") / "vehicles"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def load_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle:
+    """A Vehicle from a preset name (``big_sedan``) or a TOML file path."""
+    if name_or_path in vehicle_presets():
+        text = (resources.files("pitsim") / "vehicles" / f"{name_or_path}.toml").read_text()
+        data = tomllib.loads(text)
+        where = f"{label} preset '{name_or_path}'"
+    elif Path(name_or_path).is_file():
+        data = read_toml(name_or_path)
+        where = f"{label} file {name_or_path}"
+    else:
+        raise ConfigError(f"{label} = {name_or_path!r}: neither a preset "
+                          f"({', '.join(vehicle_presets())}) nor an existing file")
+    vehicle = _validate(Vehicle, data, where)
+    vehicle.check_consistency(where)
+    return vehicle
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` from the command line; VALUE is read as TOML when it can be."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set speed='50 mph'")
+    key, _, raw = text.partition("=")
+    key = key.strip()
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def load_scenario(path: str | Path | None = None, overrides: dict | None = None) -> Scenario:
+    """A Scenario from an optional TOML file and ``KEY: VALUE`` overrides."""
+    data: dict = {}
+    where = "scenario"
+    if path is not None:
+        data = read_toml(path)
+        where = f"scenario {path}"
+    data.update(overrides or {})
+    if overrides and path is None:
+        where = "--set"
+    return _validate(Scenario, data, where)
+
+
+def scenario_help() -> list[tuple[str, str, str, str]]:
+    """(key, unit, default, description) of every scenario key, for --help."""
+    rows = []
+    for name, field in Scenario.model_fields.items():
+        unit = _unit_of(field)
+        default = field.default
+        if unit:
+            shown = "" if unit.input == "dimensionless" else unit.input
+            default_text = f"{from_si(default, unit.input, unit.si):g}"
+        else:
+            shown = ""
+            default_text = str(default)
+        choices = getattr(field.annotation, "__args__", None)
+        description = field.description or ""
+        if choices and all(isinstance(c, str) for c in choices):
+            description += f" ({' | '.join(choices)})"
+        rows.append((name, shown, default_text, description))
+    return rows
+
+
+# --- the collision model alone (pitsim impact) ------------------------------------------------
+
+Angle = quantity("deg", "rad")
+Rate = quantity("deg/s", "rad/s")
+Speed = quantity("m/s")
+
+
+class ImpactCar(_Model):
+    """One car just before a collision, for ``pitsim impact``."""
+
+    vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
+    vx: Speed = Field(gt=-70, le=70, description="longitudinal velocity, body frame")
+    vy: Speed = Field(0.0, ge=-70, le=70, description="lateral velocity, body frame")
+    yaw_rate: Rate = Field(0.0, ge=-20, le=20, description="yaw rate")
+    roll_rate: Rate = Field(0.0, ge=-20, le=20, description="roll rate")
+    roll_angle: Angle = Field(0.0, ge=-0.5, le=0.5, description="roll angle")
+    steer: Angle = Field(0.0, ge=-1.0, le=1.0, description="road-wheel angle at contact")
+    steer_after: Angle | None = Field(None, ge=-1.0, le=1.0, description=(
+        "road-wheel angle at the end of the window (default: steer)"))
+    contact_x: Meters = Field(ge=-10, le=10, description="contact point, body frame")
+    contact_y: Meters = Field(ge=-5, le=5, description="contact point, body frame")
+    contact_z: Meters = Field(0.0, ge=-2, le=2, description="contact height above the CG")
+
+
+class ImpactCase(_Model):
+    """Inputs of the collision model (Eqs. 7-14) for ``pitsim impact``."""
+
+    gamma: Angle = Field(ge=-2 * math.pi, le=2 * math.pi, description=(
+        "normal angle in the target frame, pursuer -> target"))
+    theta2: Angle = Field(ge=-2 * math.pi, le=2 * math.pi, description=(
+        "heading of the pursuer minus heading of the target"))
+    restitution: Ratio = Field(0.45, ge=0, le=1, description="coefficient of restitution e")
+    tangential_ratio: Ratio = Field(0.12, ge=0, le=1, description="mu = Pt/Pn")
+    collision_duration: Seconds = Field(0.1, ge=0, le=0.5, description="Delta t")
+    road_friction: Ratio = Field(0.8, gt=0, le=1.5, description="mu_R")
+    collision_model: CollisionModel = "consistent"
+    impact_tire_law: ImpactTireLaw = "linear_increment"
+    slip_model: SlipModel = "bounded"
+    target: ImpactCar
+    pursuer: ImpactCar
+
+
+def load_impact_case(path: str | Path) -> ImpactCase:
+    """An ImpactCase from a TOML file (tables [target] and [pursuer])."""
+    data = read_toml(path)
+    where = f"impact file {path}"
+    for car in ("target", "pursuer"):
+        if isinstance(data.get(car), dict):
+            _validate(ImpactCar, data[car], f"{where} [{car}]")
+    return _validate(ImpactCase, data, where)

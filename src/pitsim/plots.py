@@ -1,0 +1,112 @@
+"""Figures of one run: the top view of both cars and the target's response."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from pitsim.core.contact import outline_corners  # noqa: E402
+
+TARGET_COLOR = "#1f5fa8"
+PURSUER_COLOR = "#c0392b"
+CONTACT_COLOR = "#f39c12"
+
+
+def _outline(track, vehicle, i):
+    return outline_corners(track.X[i], track.Y[i], track.heading[i],
+                           vehicle.a + vehicle.front_overhang, vehicle.b + vehicle.rear_overhang,
+                           vehicle.half_width)
+
+
+def _contact_windows(result):
+    return [(c.time, c.time + c.duration) for c in result.contacts]
+
+
+def plot_trajectory(result, path: str | Path, interval: float | None = None) -> Path:
+    """Top view: both cars' outlines at intervals from just before steering to the end,
+    their CG paths, and the contacts (stars)."""
+    s = result.scenario
+    t0 = max(0.0, s.steer_start - 0.4)
+    shown = result.time >= t0
+    length = result.target_vehicle.a + result.target_vehicle.b + \
+        result.target_vehicle.front_overhang + result.target_vehicle.rear_overhang
+    interval = interval or max(0.1, 1.4 * length / s.speed)
+    times = np.arange(t0, result.time[-1] + 1e-9, interval)
+    fig, ax = plt.subplots(figsize=(15, 5.2), layout="constrained")
+    for track, vehicle, color, label in (
+            (result.target, result.target_vehicle, TARGET_COLOR, "target"),
+            (result.pursuer, result.pursuer_vehicle, PURSUER_COLOR, "pursuer")):
+        ax.plot(track.X[shown], track.Y[shown], color=color, lw=1.0, ls="--", alpha=0.8,
+                label=f"{label} CG path")
+        for n, t in enumerate(times):
+            i = min(int(np.searchsorted(result.time, t)), len(result.time) - 1)
+            alpha = 0.25 + 0.6 * n / max(1, len(times) - 1)
+            ax.add_patch(Polygon(_outline(track, vehicle, i), closed=True, fill=False,
+                                 ec=color, lw=1.2, alpha=alpha))
+            if track is result.target:
+                ax.annotate(f"{t:.1f}s", (track.X[i], track.Y[i]), fontsize=7,
+                            color="0.35", ha="center", va="center")
+    for n, c in enumerate(result.contacts):
+        i = int(np.searchsorted(result.time, c.time))
+        c1, s1 = np.cos(result.target.heading[i]), np.sin(result.target.heading[i])
+        X = result.target.X[i] + c1 * c.target_point_x - s1 * c.target_point_y
+        Y = result.target.Y[i] + s1 * c.target_point_x + c1 * c.target_point_y
+        ax.plot(X, Y, marker="*", ms=16, color=CONTACT_COLOR, mec="k", zorder=5,
+                label="contact" if n == 0 else None)
+        ax.annotate(f"{n + 1}", (X, Y), xytext=(6, 6), textcoords="offset points",
+                    fontsize=9, weight="bold")
+    ax.set_aspect("equal")
+    ax.set_xlabel("X along the road [m]")
+    ax.set_ylabel("Y [m]")
+    m = result.metrics
+    ax.set_title(
+        f"PIT at {s.speed:.2f} m/s ({s.speed / 0.44704:.0f} mph), clearance "
+        f"{s.lateral_clearance:g} m, steering {np.degrees(s.steering_rate):.0f} deg/s: "
+        f"index {np.degrees(m.yaw_rate_index_rad_s):.0f} deg/s, target heading change "
+        f"{np.degrees(m.heading_change_rad):.0f} deg, outlines every {interval:.2f} s")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.autoscale_view()
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_states(result, path: str | Path) -> Path:
+    """Target yaw rate, lateral velocity, J and the contact force against time."""
+    s = result.scenario
+    t0 = max(0.0, s.steer_start - 0.4)
+    shown = result.time >= t0
+    t = result.time[shown]
+    panels = (
+        (np.degrees(result.target.yaw_rate[shown]), "target yaw rate [deg/s]"),
+        (result.target.vy[shown], "target lateral velocity [m/s]"),
+        (result.j[shown], "J = |vy| + |W r| [m/s]"),
+        (result.contact_force[shown] / 1000.0, "normal contact force [kN]"),
+    )
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 9), sharex=True, layout="constrained")
+    for ax, (values, label) in zip(axes, panels, strict=True):
+        ax.plot(t, values, color=TARGET_COLOR, lw=1.5)
+        for n, (a, b) in enumerate(_contact_windows(result)):
+            ax.axvspan(a, b, color=CONTACT_COLOR, alpha=0.25, lw=0,
+                       label="contact" if n == 0 else None)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].plot(result.contacts[0].time + result.contacts[0].duration,
+                 np.degrees(result.metrics.yaw_rate_index_rad_s), "o", color="k",
+                 label="index: first collision's post-impact yaw rate")
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("Target response (contacts shaded; the first uses the collision model's "
+                 "half-sine force profile)", fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

@@ -38,7 +38,8 @@ class Unit:
 def quantity(input_unit: str, si_unit: str | None = None) -> Any:
     """A float field given in ``input_unit`` (or a string with units) and stored in SI."""
     si = si_unit or input_unit
-    return Annotated[float, Unit(input_unit, si), BeforeValidator(lambda v: to_si(v, input_unit, si))]
+    convert = BeforeValidator(lambda v: to_si(v, input_unit, si))
+    return Annotated[float, Unit(input_unit, si), convert]
 
 
 Meters = quantity("m")

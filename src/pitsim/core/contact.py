@@ -88,7 +88,8 @@ def _deepest_vertex(edges_of, vertices_of):
         smallest = np.inf
         arg = 0
         for k in range(4):
-            d = (vertices_of[k, 0] - edges_of[i, 0]) * nx + (vertices_of[k, 1] - edges_of[i, 1]) * ny
+            d = ((vertices_of[k, 0] - edges_of[i, 0]) * nx
+                 + (vertices_of[k, 1] - edges_of[i, 1]) * ny)
             if d < smallest:
                 smallest = d
                 arg = k

@@ -9,7 +9,13 @@ import numpy as np
 
 from pitsim.config import ConfigError, Scenario, Vehicle, load_vehicle
 from pitsim.core import engine
-from pitsim.core.impact import CONSISTENT, LINEAR_INCREMENT, PAPER_LITERAL, SATURATED
+from pitsim.core.impact import (
+    CONSISTENT,
+    LINEAR_INCREMENT,
+    PAPER_LITERAL,
+    SATURATED,
+    compliant_damping_ratio,
+)
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, compute_metrics, index_j, yaw_weight
@@ -193,7 +199,9 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         duration_after_contact=scenario.duration_after_contact, time_step=scenario.time_step,
         separation_distance=scenario.separation_distance,
         max_time_to_contact=scenario.max_time_to_contact, max_contacts=MAX_CONTACTS,
-        recontact_duration=scenario.resolved_recontact_duration(), sliding_speed=0.05)
+        recontact_duration=scenario.resolved_recontact_duration(),
+        recontact_damping_ratio=compliant_damping_ratio(scenario.restitution),
+        sliding_speed=0.05)
     coefficients = ImpactCoefficients(scenario.restitution, scenario.tangential_ratio,
                                       scenario.collision_duration)
     options = ModelOptions(

@@ -124,6 +124,7 @@ class ManeuverParams(NamedTuple):
     max_time_to_contact: float  # after steer_start [s]
     max_contacts: int
     recontact_duration: float  # duration of an isolated compliant contact [s]
+    recontact_damping_ratio: float  # zeta of the compliant contact (impact.compliant_damping_ratio)
     sliding_speed: float  # regularisation of the compliant contact's friction [m/s]
 
 
@@ -212,7 +213,7 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
         target_params.mass_rolling + target_params.mass_nonrolling, target_params.yaw_inertia,
         arm1, pursuer_params.mass_rolling + pursuer_params.mass_nonrolling,
         pursuer_params.yaw_inertia, arm2)
-    stiffness, damping = compliant_contact_gains(m_eff, coefficients.restitution,
+    stiffness, damping = compliant_contact_gains(m_eff, scenario.recontact_damping_ratio,
                                                  scenario.recontact_duration)
     fn, ft = compliant_contact_force(penetration, -normal_speed, tangential_speed, stiffness,
                                      damping, coefficients.tangential_ratio,

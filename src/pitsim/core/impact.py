@@ -11,9 +11,11 @@ Eq. 14 with A evaluated at the pre-impact values.
 Errata of the printed equations corrected here (DESIGN.md section 3): the restitution row uses
 the full normal velocities of both contact points (b, c, d); the tire integral is
 dt F_pre + dt/2 (F_post - F_pre) (f); the (m_R g h - K_s) phi term of Eq. 6 is integrated (g);
-the tangential impulse opposes the relative sliding (h). Beyond the errata, the restitution
-of Eq. 11 compares the post-impact velocities in the relative heading reached at the end of
-the window (docs/design.md). ``PAPER_LITERAL`` keeps the printed Eqs. 8-12 (with a-e
+the tangential impulse opposes the relative sliding (h). Beyond the errata (docs/design.md),
+the contact-point velocities of Eqs. 11-12 include the sideways motion of the rolling body
+(the kinematics that goes with the roll moment of Eq. 6, so that e = 1 and mu = 0 conserve
+energy), and the restitution compares the post-impact velocities in the relative heading
+reached at the end of the window. ``PAPER_LITERAL`` keeps the printed Eqs. 8-12 (with a-e
 corrected).
 """
 
@@ -133,20 +135,26 @@ def window_residual(post, pre, impulse_x, impulse_y, point_x, point_y, point_z, 
 
 
 @jit
-def contact_relative_velocity(target_vx, target_vy, target_yaw_rate, pursuer_vx, pursuer_vy,
-                              pursuer_yaw_rate, geometry, theta2):
+def contact_relative_velocity(target_motion, pursuer_motion, geometry, theta2, target_lever,
+                              pursuer_lever):
     """Normal and tangential velocity [m/s] of the target's contact point relative to the
-    pursuer's, (v1 - v2).n and (v1 - v2).t, in the target frame (planar, as in Eq. 11).
+    pursuer's, (v1 - v2).n and (v1 - v2).t, in the target frame (Eq. 11).
 
-    n = (cos G, sin G) points from the pursuer into the target, t = (-sin G, cos G); the
-    pursuer's point velocity is rotated by the relative heading theta2 [rad] into the target
-    frame.
+    *_motion: (vx, vy, yaw rate, roll rate) [m/s, rad/s] in the car's body frame. A point of the
+    sprung body at height ``lever`` above the roll axis moves sideways by -lever * roll rate,
+    so its velocity is (vx - r y_A, vy + r x_A - lever p): the kinematics that goes with the
+    roll moment -(h + z_A) F_y of Eq. 6 (lever = h + z_A); lever = 0 gives the paper's planar
+    point velocity. n = (cos G, sin G) points from the pursuer into the target,
+    t = (-sin G, cos G); the pursuer's point velocity is rotated by the relative heading
+    theta2 [rad] into the target frame.
     """
     g = geometry
-    u1x = target_vx - target_yaw_rate * g.target_y
-    u1y = target_vy + target_yaw_rate * g.target_x
-    w2x = pursuer_vx - pursuer_yaw_rate * g.pursuer_y
-    w2y = pursuer_vy + pursuer_yaw_rate * g.pursuer_x
+    vx1, vy1, r1, p1 = target_motion
+    vx2, vy2, r2, p2 = pursuer_motion
+    u1x = vx1 - r1 * g.target_y
+    u1y = vy1 + r1 * g.target_x - target_lever * p1
+    w2x = vx2 - r2 * g.pursuer_y
+    w2y = vy2 + r2 * g.pursuer_x - pursuer_lever * p2
     c = cos(theta2)
     s = sin(theta2)
     dx = u1x - (c * w2x - s * w2y)
@@ -157,14 +165,31 @@ def contact_relative_velocity(target_vx, target_vy, target_yaw_rate, pursuer_vx,
 
 
 @jit
-def sliding_friction_sign(pre_target, pre_pursuer, geometry, collision_model):
+def contact_levers(geometry, target_params, pursuer_params, collision_model):
+    """Heights [m] of the contact above each car's roll axis, h + z_A (0 for PAPER_LITERAL,
+    whose Eq. 11 uses the planar point velocities)."""
+    if collision_model == PAPER_LITERAL:
+        return 0.0, 0.0
+    return (target_params.roll_arm + geometry.target_z,
+            pursuer_params.roll_arm + geometry.pursuer_z)
+
+
+@jit
+def motion_of(state):
+    """(vx, vy, yaw rate, roll rate) of a VehicleState."""
+    return state.vx, state.vy, state.yaw_rate, state.roll_rate
+
+
+@jit
+def sliding_friction_sign(pre_target, pre_pursuer, geometry, target_lever, pursuer_lever,
+                          collision_model):
     """Sign s of Pt = s mu Pn: the tangential impulse on the target opposes its sliding
     relative to the pursuer (Erratum h); PAPER_LITERAL keeps the printed fixed sign +1."""
     if collision_model == PAPER_LITERAL:
         return 1.0
-    _, tangential = contact_relative_velocity(
-        pre_target.vx, pre_target.vy, pre_target.yaw_rate, pre_pursuer.vx, pre_pursuer.vy,
-        pre_pursuer.yaw_rate, geometry, geometry.theta2)
+    _, tangential = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer),
+                                              geometry, geometry.theta2, target_lever,
+                                              pursuer_lever)
     if tangential > 0.0:
         return -1.0
     if tangential < 0.0:
@@ -209,11 +234,13 @@ def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering
     if options.collision_model != PAPER_LITERAL:
         theta2_post += 0.5 * coefficients.duration * (
             pre_pursuer.yaw_rate + x[6] - pre_target.yaw_rate - x[2])
-    post_normal, _ = contact_relative_velocity(x[0], x[1], x[2], x[4], x[5], x[6], g,
-                                               theta2_post)
-    pre_normal, _ = contact_relative_velocity(
-        pre_target.vx, pre_target.vy, pre_target.yaw_rate, pre_pursuer.vx, pre_pursuer.vy,
-        pre_pursuer.yaw_rate, g, g.theta2)
+    lever_1, lever_2 = contact_levers(g, target_params, pursuer_params,
+                                      options.collision_model)
+    post_normal, _ = contact_relative_velocity((x[0], x[1], x[2], x[3]),
+                                               (x[4], x[5], x[6], x[7]), g, theta2_post,
+                                               lever_1, lever_2)
+    pre_normal, _ = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer), g,
+                                              g.theta2, lever_1, lever_2)
     out[10] = post_normal + coefficients.restitution * pre_normal
     # Eq. 12: Pt = s mu Pn
     normal = px * cg + py * sg
@@ -225,80 +252,57 @@ def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering
 @jit
 def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
                  pursuer_params, options):
-    """Solve the collision model (Eq. 14) by Newton's method; returns an ImpactResult.
+    """Solve the collision model (Eq. 14) by damped Newton iteration; returns an ImpactResult.
 
     Starts from the pre-impact states with zero impulse, so the first step is the linear solve
-    with A at the pre-impact values; the Jacobian is by central differences. Converged when the
-    largest scaled residual is below NEWTON_TOLERANCE; ``converged`` is False otherwise.
+    with A at the pre-impact values. The Jacobian is by central differences; each step is
+    halved until the largest residual falls, which keeps the iteration from cycling across
+    the kinks of the saturated tire law. Converged when the largest scaled residual is below
+    NEWTON_TOLERANCE; ``converged`` is False otherwise.
     """
-    sign = sliding_friction_sign(pre_target, pre_pursuer, geometry, options.collision_model)
+    lever_1, lever_2 = contact_levers(geometry, target_params, pursuer_params,
+                                      options.collision_model)
+    sign = sliding_friction_sign(pre_target, pre_pursuer, geometry, lever_1, lever_2,
+                                 options.collision_model)
     x = np.zeros(12)
-    x[0], x[1], x[2], x[3] = pre_target.vx, pre_target.vy, pre_target.yaw_rate, \
-        pre_target.roll_rate
-    x[4], x[5], x[6], x[7] = pre_pursuer.vx, pre_pursuer.vy, pre_pursuer.yaw_rate, \
-        pre_pursuer.roll_rate
+    x[0], x[1], x[2], x[3] = motion_of(pre_target)
+    x[4], x[5], x[6], x[7] = motion_of(pre_pursuer)
+    args = (pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
+            pursuer_params, options, sign)
     jac = np.empty((12, 12))
+    f = impact_residual(x, *args)
+    norm = np.max(np.abs(f))
     iterations = 0
-    residual = np.inf
-    while True:
-        f = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
-                            target_params, pursuer_params, options, sign)
-        residual = np.max(np.abs(f))
-        if residual < NEWTON_TOLERANCE or iterations >= NEWTON_MAX_ITERATIONS \
-                or not np.isfinite(residual):
-            break
+    while norm >= NEWTON_TOLERANCE and iterations < NEWTON_MAX_ITERATIONS \
+            and np.isfinite(norm):
         for j in range(12):
             h = 1e-6 * (1.0 + abs(x[j]))
             keep = x[j]
             x[j] = keep + h
-            up = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
-                                 target_params, pursuer_params, options, sign)
+            up = impact_residual(x, *args)
             x[j] = keep - h
-            down = impact_residual(x, pre_target, pre_pursuer, geometry, coefficients,
-                                   steering, target_params, pursuer_params, options, sign)
+            down = impact_residual(x, *args)
             x[j] = keep
             for i in range(12):
                 jac[i, j] = (up[i] - down[i]) / (2.0 * h)
-        x = x - np.linalg.solve(jac, f)
+        step = np.linalg.solve(jac, f)
+        alpha = 1.0
+        trial = x - step
+        f_trial = impact_residual(trial, *args)
+        norm_trial = np.max(np.abs(f_trial))
+        for _ in range(30):
+            if norm_trial < norm:
+                break
+            alpha *= 0.5
+            trial = x - alpha * step
+            f_trial = impact_residual(trial, *args)
+            norm_trial = np.max(np.abs(f_trial))
+        x = trial
+        f = f_trial
+        norm = norm_trial
         iterations += 1
     return ImpactResult(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10],
-                        x[11], iterations, residual, residual < NEWTON_TOLERANCE)
-
-
-@jit
-def vehicle_window(pre, impulse_x, impulse_y, point_x, point_y, point_z, steer_pre, steer_post,
-                   duration, params, options):
-    """Response of one car over a collision window to a known impulse (Eqs. 7-10).
-
-    Returns ((Vx, Vy, Oz, Ox) [m/s, rad/s], converged). With zero impulse it is one implicit
-    trapezoid step of Eqs. 3-6, the property that Erratum f is about.
-    """
-    x = np.array([pre.vx, pre.vy, pre.yaw_rate, pre.roll_rate])
-    jac = np.empty((4, 4))
-    f = np.empty(4)
-    for _ in range(NEWTON_MAX_ITERATIONS):
-        res = window_residual((x[0], x[1], x[2], x[3]), pre, impulse_x, impulse_y, point_x,
-                              point_y, point_z, steer_pre, steer_post, duration, params, options)
-        for i in range(4):
-            f[i] = res[i]
-        if np.max(np.abs(f)) < NEWTON_TOLERANCE:
-            return (x[0], x[1], x[2], x[3]), True
-        for j in range(4):
-            h = 1e-6 * (1.0 + abs(x[j]))
-            xp = x.copy()
-            xp[j] += h
-            xm = x.copy()
-            xm[j] -= h
-            up = window_residual((xp[0], xp[1], xp[2], xp[3]), pre, impulse_x, impulse_y,
-                                 point_x, point_y, point_z, steer_pre, steer_post, duration,
-                                 params, options)
-            down = window_residual((xm[0], xm[1], xm[2], xm[3]), pre, impulse_x, impulse_y,
-                                   point_x, point_y, point_z, steer_pre, steer_post, duration,
-                                   params, options)
-            for i in range(4):
-                jac[i, j] = (up[i] - down[i]) / (2.0 * h)
-        x = x - np.linalg.solve(jac, f)
-    return (x[0], x[1], x[2], x[3]), False
+                        x[11], iterations, norm, norm < NEWTON_TOLERANCE)
 
 
 @jit
@@ -313,21 +317,42 @@ def half_sine_force(impulse, duration, time):
     return pi * impulse / (2.0 * duration) * sin(pi * time / duration)
 
 
-@jit
-def compliant_contact_gains(effective_mass, restitution, duration):
-    """Stiffness [N/m] and damping [N s/m] of a linear spring-dashpot contact whose isolated
-    impact lasts ``duration`` [s] and ends with restitution ``restitution`` [-].
+MIN_COMPLIANT_RESTITUTION = float(np.exp(-2.0))  # the most a no-pull dashpot can dissipate
 
-    For a damped oscillator of mass m_eff: e = exp(-zeta pi / sqrt(1 - zeta^2)) and the contact
-    lasts pi / omega_d, so zeta = -ln e / sqrt(pi^2 + ln^2 e), omega_n = pi / (T sqrt(1 - zeta^2)),
-    k = m_eff omega_n^2 and c = 2 zeta m_eff omega_n (e.g. Goldsmith, Impact, 1960; the
-    Kelvin-Voigt contact of discrete-element methods). Restitution is floored at 1e-3.
+
+@jit
+def compliant_damping_ratio(restitution):
+    """Damping ratio zeta [-] of the no-pull linear spring-dashpot with restitution e [-].
+
+    A Kelvin-Voigt contact that releases when its force vanishes (it never pulls) separates
+    before the overlap closes; with zeta = sin(beta) its restitution is
+    e = exp(-tan(beta) (pi - 2 beta)) (Schwager & Poeschel, Phys. Rev. E 78, 051304, 2008),
+    which falls from 1 at zeta = 0 to exp(-2) = 0.135 as zeta -> 1. Solved for beta by
+    bisection; e below 0.135 gets the critically damped limit.
     """
-    e = max(restitution, 1e-3)
-    log_e = np.log(e)
-    zeta = -log_e / np.sqrt(pi * pi + log_e * log_e)
-    omega_n = pi / (duration * np.sqrt(1.0 - zeta * zeta))
-    return effective_mass * omega_n * omega_n, 2.0 * zeta * effective_mass * omega_n
+    lo = 0.0
+    hi = 0.5 * pi - 1e-9
+    for _ in range(80):
+        beta = 0.5 * (lo + hi)
+        if np.exp(-np.tan(beta) * (pi - 2.0 * beta)) > restitution:
+            lo = beta
+        else:
+            hi = beta
+    return np.sin(0.5 * (lo + hi))
+
+
+@jit
+def compliant_contact_gains(effective_mass, damping_ratio, duration):
+    """Stiffness [N/m] and damping [N s/m] of the no-pull linear spring-dashpot of mass
+    effective_mass [kg] and damping ratio [-] whose isolated contact lasts duration [s].
+
+    The force k x + c x' vanishes at omega_d t = pi - 2 beta (zeta = sin beta), so
+    omega_n = (pi - 2 beta) / (T cos beta); k = m omega_n^2 and c = 2 zeta m omega_n.
+    """
+    beta = np.arcsin(damping_ratio)
+    omega_n = (pi - 2.0 * beta) / (duration * np.cos(beta))
+    return (effective_mass * omega_n * omega_n,
+            2.0 * damping_ratio * effective_mass * omega_n)
 
 
 @jit

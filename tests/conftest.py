@@ -1,0 +1,26 @@
+import pytest
+from hypothesis import HealthCheck, settings
+
+from pitsim.config import load_vehicle
+
+# The first call of a compiled function compiles it: no per-example deadline.
+settings.register_profile("pitsim", deadline=None, max_examples=60,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("pitsim")
+
+
+@pytest.fixture(scope="session")
+def sedan():
+    """The big sedan of Table 1 (pitsim.config.Vehicle)."""
+    return load_vehicle("big_sedan")
+
+
+@pytest.fixture(scope="session")
+def sedan_params(sedan):
+    return sedan.params()
+
+
+@pytest.fixture(scope="session")
+def planar_params(sedan):
+    """The big sedan with roll decoupled (h = 0, I_xz = 0): a planar rigid body."""
+    return sedan.params()._replace(roll_arm=0.0, product_inertia=0.0)

@@ -1,0 +1,325 @@
+"""The collision model (Eqs. 7-14): closed-form limits, conservation laws and its own equations."""
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.optimize import root
+
+from pitsim.core.impact import (
+    CONSISTENT,
+    LINEAR_INCREMENT,
+    PAPER_LITERAL,
+    SATURATED,
+    compliant_contact_gains,
+    compliant_damping_ratio,
+    contact_levers,
+    contact_relative_velocity,
+    half_sine_force,
+    solve_impact,
+    window_residual,
+)
+from pitsim.core.tires import SLIP_BOUNDED
+from pitsim.core.types import ContactGeometry, ImpactCoefficients, ModelOptions, VehicleState
+from pitsim.core.vehicle import four_dof_derivatives
+
+OPTIONS = ModelOptions(0.8, SLIP_BOUNDED, CONSISTENT, LINEAR_INCREMENT)
+
+
+def rot(angle, x, y):
+    c, s = math.cos(angle), math.sin(angle)
+    return c * x - s * y, s * x + c * y
+
+
+def cross(rx, ry, px, py):
+    return rx * py - ry * px
+
+
+def classical_planar_impulse(m1, i1, r1, v1, w1, m2, i2, r2, v2, w2, n, e, mu):
+    """Newton's impact law for two planar rigid bodies, all vectors in one frame.
+
+    The impulse on body 1 is P = Pn (n + s mu t), t = (-ny, nx), s opposing the sliding of
+    body 1's point relative to body 2's; Pn follows from (u+ . n) = -e (u . n) with
+    u = v1 + w1 x r1 - v2 - w2 x r2, which is linear in Pn.
+    """
+    t = (-n[1], n[0])
+
+    def point_velocity(v, w, r):
+        return v[0] - w * r[1], v[1] + w * r[0]
+
+    def relative(v1, w1, v2, w2):
+        a = point_velocity(v1, w1, r1)
+        b = point_velocity(v2, w2, r2)
+        return a[0] - b[0], a[1] - b[1]
+
+    u = relative(v1, w1, v2, w2)
+    slide = u[0] * t[0] + u[1] * t[1]
+    s = -math.copysign(1.0, slide) if slide != 0 else 0.0
+    d = (n[0] + s * mu * t[0], n[1] + s * mu * t[1])
+
+    def post(pn):
+        p = (pn * d[0], pn * d[1])
+        v1p = (v1[0] + p[0] / m1, v1[1] + p[1] / m1)
+        w1p = w1 + cross(*r1, *p) / i1
+        v2p = (v2[0] - p[0] / m2, v2[1] - p[1] / m2)
+        w2p = w2 - cross(*r2, *p) / i2
+        return v1p, w1p, v2p, w2p, p
+
+    un = u[0] * n[0] + u[1] * n[1]
+    v1p, w1p, v2p, w2p, _ = post(1.0)
+    u1 = relative(v1p, w1p, v2p, w2p)
+    k = (u1[0] * n[0] + u1[1] * n[1]) - un
+    return post(-(1.0 + e) * un / k)
+
+
+def state(vx, vy, r, p=0.0, phi=0.0):
+    return VehicleState(0.0, 0.0, 0.0, vx, vy, r, p, phi)
+
+
+pit_like = st.fixed_dictionaries({
+    "v1x": st.floats(10, 35), "v1y": st.floats(-1, 1), "r1": st.floats(-0.5, 0.5),
+    "v2x": st.floats(10, 35), "v2y": st.floats(-1, 1), "r2": st.floats(-0.5, 0.8),
+    "x1": st.floats(-2.7, -1.5), "x2": st.floats(1.0, 2.0),
+    "gamma_deg": st.floats(60, 120), "theta2_deg": st.floats(-15, 25),
+    "e": st.floats(0, 1), "mu": st.floats(0, 0.3),
+})
+
+
+def pit_case(c, side=1.0):
+    """Pre-impact states and a geometry in which the contact points approach each other."""
+    geometry = ContactGeometry(c["x1"], -side * 0.93, 0.0, c["x2"], side * 0.93, 0.0,
+                               side * math.radians(c["gamma_deg"]),
+                               side * math.radians(c["theta2_deg"]))
+    target = state(c["v1x"], side * c["v1y"], side * c["r1"])
+    pursuer = state(c["v2x"], side * c["v2y"], side * c["r2"])
+    normal, _ = contact_relative_velocity(motion(target), motion(pursuer), geometry,
+                                          geometry.theta2, 0.0, 0.0)
+    return target, pursuer, geometry, normal
+
+
+def motion(s):
+    return s.vx, s.vy, s.yaw_rate, s.roll_rate
+
+
+@given(pit_like)
+def test_impulsive_limit_equals_classical_planar_solution(planar_params, c):
+    """Delta t -> 0 with roll decoupled: the model is Newton's planar impact law (to 1e-9)."""
+    target, pursuer, g, normal = pit_case(c)
+    if normal > -0.05:  # the points must approach for there to be an impact
+        return
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
+                       (0.0, 0.0, 0.0, 0.0), planar_params, planar_params, OPTIONS)
+    assert res.converged
+    m = planar_params.mass_rolling + planar_params.mass_nonrolling
+    izz = planar_params.yaw_inertia
+    r2 = rot(g.theta2, g.pursuer_x, g.pursuer_y)
+    v2 = rot(g.theta2, pursuer.vx, pursuer.vy)
+    n = (math.cos(g.gamma), math.sin(g.gamma))
+    v1p, w1p, v2p, w2p, p = classical_planar_impulse(
+        m, izz, (g.target_x, g.target_y), (target.vx, target.vy), target.yaw_rate,
+        m, izz, r2, v2, pursuer.yaw_rate, n, c["e"], c["mu"])
+    v2p_body = rot(-g.theta2, *v2p)
+    tol = 1e-9
+    assert abs(res.target_vx - v1p[0]) < tol and abs(res.target_vy - v1p[1]) < tol
+    assert abs(res.target_yaw_rate - w1p) < tol
+    assert abs(res.pursuer_vx - v2p_body[0]) < tol and abs(res.pursuer_vy - v2p_body[1]) < tol
+    assert abs(res.pursuer_yaw_rate - w2p) < tol
+    assert abs(res.impulse_x - p[0]) < 1e-6 and abs(res.impulse_y - p[1]) < 1e-6  # [N s]
+    assert res.target_roll_rate == 0.0 and res.pursuer_roll_rate == 0.0
+
+
+def momentum(params, vx, vy, roll_rate, heading):
+    """Linear momentum of a car in the global frame: M v minus the sprung mass's roll swing."""
+    mass = params.mass_rolling + params.mass_nonrolling
+    return rot(heading, mass * vx, mass * vy - params.mass_rolling * params.roll_arm * roll_rate)
+
+
+@given(pit_like)
+def test_impulsive_limit_conserves_linear_momentum(sedan_params, c):
+    """With roll coupled too: the tires do nothing in zero time, so momentum is conserved."""
+    target, pursuer, g, normal = pit_case(c)
+    if normal > -0.05:
+        return
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
+                       (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
+    before = np.add(momentum(sedan_params, target.vx, target.vy, 0.0, 0.0),
+                    momentum(sedan_params, pursuer.vx, pursuer.vy, 0.0, g.theta2))
+    after = np.add(
+        momentum(sedan_params, res.target_vx, res.target_vy, res.target_roll_rate, 0.0),
+        momentum(sedan_params, res.pursuer_vx, res.pursuer_vy, res.pursuer_roll_rate, g.theta2))
+    np.testing.assert_allclose(after, before, atol=1e-6)  # [kg m/s] of ~6e4
+
+
+def kinetic_energy(p, vx, vy, r, q):
+    """T = M vx^2 / 2 + q^T M3 q / 2 with the (vy, r, roll rate) mass matrix of Eqs. 4-6."""
+    mass = p.mass_rolling + p.mass_nonrolling
+    mrh = p.mass_rolling * p.roll_arm
+    m3 = np.array([[mass, 0, -mrh], [0, p.yaw_inertia, p.product_inertia],
+                   [-mrh, p.product_inertia, p.roll_inertia]])
+    v = np.array([vy, r, q])
+    return 0.5 * mass * vx * vx + 0.5 * v @ m3 @ v
+
+
+@given(pit_like)
+def test_impulsive_limit_creates_no_energy(sedan_params, c):
+    """e <= 1 and friction opposing the sliding: kinetic energy does not grow."""
+    target, pursuer, g, normal = pit_case(c)
+    if normal > -0.05:
+        return
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
+                       (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
+    before = (kinetic_energy(sedan_params, target.vx, target.vy, target.yaw_rate, 0.0)
+              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0.0))
+    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
+                            res.target_roll_rate)
+             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
+                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    assert after <= before + 1e-6  # [J]
+
+
+def test_elastic_frictionless_impulse_conserves_energy(sedan_params):
+    """e = 1, mu = 0 in the impulsive limit: kinetic energy is conserved exactly."""
+    c = {"v1x": 17.88, "v1y": 0.0, "r1": 0.0, "v2x": 17.88, "v2y": 0.1, "r2": 0.5,
+         "x1": -2.557, "x2": 1.833, "gamma_deg": 90.0, "theta2_deg": 8.0, "e": 1.0, "mu": 0.0}
+    target, pursuer, g, _ = pit_case(c)
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(1.0, 0.0, 0.0),
+                       (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
+    before = (kinetic_energy(sedan_params, target.vx, 0, 0, 0)
+              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0))
+    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
+                            res.target_roll_rate)
+             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
+                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    assert abs(after - before) < 1e-6 * before
+
+
+@given(pit_like, st.floats(0.0, 0.2), st.sampled_from([CONSISTENT, PAPER_LITERAL]),
+       st.sampled_from([LINEAR_INCREMENT, SATURATED]))
+def test_restitution_ratio_and_action_reaction_hold_at_any_duration(
+        sedan_params, c, duration, model, tire_law):
+    """Eqs. 11, 12 and 13 hold to solver tolerance whatever Delta t and variant."""
+    target, pursuer, g, normal = pit_case(c)
+    if normal > -0.05:
+        return
+    options = ModelOptions(0.8, SLIP_BOUNDED, model, tire_law)
+    e, mu = c["e"], c["mu"]
+    steering = (0.0, 0.0, 0.15, 0.17)
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(e, mu, duration), steering,
+                       sedan_params, sedan_params, options)
+    assert res.converged and res.residual < 1e-10
+    theta2_post = g.theta2
+    if model == CONSISTENT:
+        theta2_post += 0.5 * duration * (pursuer.yaw_rate + res.pursuer_yaw_rate
+                                         - target.yaw_rate - res.target_yaw_rate)
+    levers = contact_levers(g, sedan_params, sedan_params, model)
+    pre, _ = contact_relative_velocity(motion(target), motion(pursuer), g, g.theta2, *levers)
+    post, _ = contact_relative_velocity(
+        (res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
+        (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate),
+        g, theta2_post, *levers)
+    assert abs(post + e * pre) < 1e-9  # [m/s], Eq. 11
+    pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
+    pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
+    if normal < -1.0:  # a real impact: the tire forces of the window cannot reverse it
+        assert pn > 0  # the pursuer pushes, never pulls
+    assert abs(abs(pt) - mu * pn) < 1e-6  # [N s], Eq. 12
+    reaction = rot(g.theta2, res.pursuer_impulse_x, res.pursuer_impulse_y)
+    assert abs(res.impulse_x + reaction[0]) < 1e-6  # [N s], Eq. 13
+    assert abs(res.impulse_y + reaction[1]) < 1e-6
+
+
+def test_tangential_impulse_opposes_sliding(sedan_params):
+    """Erratum h: the friction on the target is against its sliding, for either sliding sense."""
+    for v2x in (17.0, 19.0):  # the pursuer slower / faster than the target
+        target = state(18.0, 0.0, 0.0)
+        pursuer = state(v2x, 0.5, 0.0)
+        g = ContactGeometry(-2.557, -0.93, 0.0, 1.833, 0.93, 0.0, math.pi / 2, 0.0)
+        _, slide = contact_relative_velocity(motion(target), motion(pursuer), g, 0.0,
+                                             0.4, 0.4)
+        res = solve_impact(target, pursuer, g, ImpactCoefficients(0.45, 0.12, 0.0),
+                           (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
+        pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
+        assert pt * slide < 0
+
+
+def vehicle_window(pre, steer, duration, params, options):
+    """Solve Eqs. 7-10 for one car with zero impulse (scipy, independent of the core's Newton)."""
+    def f(x):
+        return window_residual(tuple(x), pre, 0.0, 0.0, 0.0, 0.0, 0.0, steer, steer, duration,
+                               params, options)
+    sol = root(f, [pre.vx, pre.vy, pre.yaw_rate, pre.roll_rate], tol=1e-13)
+    return sol.x, sol.success
+
+
+def steady_turn(params, vx, steer):
+    """Steady state of the 4-DOF model (Eqs. 4-6) at constant vx and steering, by Newton."""
+    x = np.array([0.0, 0.3, 0.0])  # vy, yaw rate, roll angle
+    for _ in range(30):
+        def f(z):
+            d = four_dof_derivatives(VehicleState(0, 0, 0, vx, z[0], z[1], 0.0, z[2]), steer,
+                                     0.0, 0.0, 0.0, 0.0, 0.0, params, 0.8, SLIP_BOUNDED)
+            return np.array([d.vy, d.yaw_rate, d.roll_rate])
+        jac = np.column_stack([(f(x + h) - f(x - h)) / 2e-7 for h in np.eye(3) * 1e-7])
+        x = x - np.linalg.solve(jac, f(x))
+    return VehicleState(0, 0, 0, vx, x[0], x[1], 0.0, x[2])
+
+
+def test_turning_car_without_impact_stays_on_its_path(sedan_params):
+    """Erratum f: with no impulse, one collision window of the consistent model follows the
+    4-DOF model itself; the printed tire terms (Delta t/2 (F_post - F_pre)) lose Delta t F_pre."""
+    steer = math.radians(3.0)
+    pre = steady_turn(sedan_params, 17.88, steer)
+    assert abs(pre.yaw_rate) > 0.2  # a real turn: ~0.3 rad/s, a_y ~ 5 m/s^2
+    duration = 0.1
+    # reference: the 4-DOF model integrated over the window by RK4
+    y = np.array(pre, dtype=float)
+    h = duration / 200
+
+    def deriv(y):
+        return np.array(four_dof_derivatives(VehicleState(*y), steer, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                             sedan_params, 0.8, SLIP_BOUNDED))
+    for _ in range(200):
+        k1 = deriv(y)
+        k2 = deriv(y + h / 2 * k1)
+        k3 = deriv(y + h / 2 * k2)
+        k4 = deriv(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    reference = VehicleState(*y)
+    consistent = ModelOptions(0.8, SLIP_BOUNDED, CONSISTENT, LINEAR_INCREMENT)
+    post, ok = vehicle_window(pre, steer, duration, sedan_params, consistent)
+    assert ok
+    assert abs(post[1] - reference.vy) < 2e-3  # [m/s]
+    assert abs(post[2] - reference.yaw_rate) < 2e-3  # [rad/s]
+    literal = ModelOptions(0.8, SLIP_BOUNDED, PAPER_LITERAL, LINEAR_INCREMENT)
+    drift, ok = vehicle_window(pre, steer, duration, sedan_params, literal)
+    assert ok
+    # the printed form lets the car drift off: lateral velocity off by v_x r dt ~ 0.5 m/s
+    assert abs(drift[1] - reference.vy) > 0.3
+
+
+def test_half_sine_force_integrates_to_the_impulse():
+    impulse, duration = 2000.0, 0.1  # [N s], [s]
+    t = np.linspace(0, duration, 20001)
+    force = np.array([half_sine_force(impulse, duration, ti) for ti in t])
+    assert abs(np.trapezoid(force, t) - impulse) < 1e-3  # [N s]
+    assert abs(force.max() - math.pi * impulse / (2 * duration)) < 1e-6  # peak [N]
+
+
+@given(st.floats(0.14, 1.0), st.floats(0.01, 0.2), st.floats(200, 2000))
+def test_compliant_contact_reproduces_restitution_and_duration(e, duration, m_eff):
+    """An isolated compliant contact (no-pull spring-dashpot) lasts ``duration`` and ends with
+    restitution ``e``: integrate it finely and compare."""
+    k, c = compliant_contact_gains(m_eff, compliant_damping_ratio(e), duration)
+    dt = duration / 200000
+    x, v, t = 0.0, 1.0, 0.0  # penetration [m], its rate [m/s], time [s]
+    while True:
+        force = k * x + c * v
+        if t > 0 and force <= 0.0:
+            break
+        a = -force / m_eff
+        x += v * dt + 0.5 * a * dt * dt
+        v += a * dt
+        t += dt
+    assert abs(-v - e) < 2e-3  # restitution [-]
+    assert abs(t - duration) < 2e-3 * duration  # [s]

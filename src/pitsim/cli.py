@@ -37,7 +37,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
 
 def _fail(message: str, code: int = 2) -> None:
     for line in str(message).splitlines():
-        err_console.print(f"error: {line}", style="bold red", markup=False, highlight=False)
+        print(f"error: {line}", file=sys.stderr)  # unwrapped: one problem, one line
     raise typer.Exit(code)
 
 

@@ -228,8 +228,9 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], where:
         kind = err["type"]
         if kind == "extra_forbidden":
             close = difflib.get_close_matches(name, known, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            lines.append(f"{where}: unknown key '{name}'{hint} (known keys: {', '.join(known)})")
+            hint = (f"did you mean '{close[0]}'?" if close
+                    else f"known keys: {', '.join(known)}")
+            lines.append(f"{where}: unknown key '{name}': {hint}")
         elif kind == "missing":
             lines.append(f"{where}: missing key '{name}' ({_describe(field)})")
         elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):

@@ -294,8 +294,9 @@ def test_turning_car_without_impact_stays_on_its_path(sedan_params):
     literal = ModelOptions(0.8, SLIP_BOUNDED, PAPER_LITERAL, LINEAR_INCREMENT)
     drift, ok = vehicle_window(pre, steer, duration, sedan_params, literal)
     assert ok
-    # the printed form lets the car drift off: lateral velocity off by v_x r dt ~ 0.5 m/s
-    assert abs(drift[1] - reference.vy) > 0.3
+    # the printed form loses dt F_pre = dt M a_y (0.5 m/s of vy); the tires' response to the
+    # drift gives part of it back: measured 0.32 m/s
+    assert abs(drift[1] - reference.vy) > 0.2
 
 
 def test_half_sine_force_integrates_to_the_impulse():

@@ -1,6 +1,7 @@
 """Whole runs: event location, convergence in the step, mirror symmetry, the paper's numbers."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -143,3 +144,19 @@ def test_timeseries_columns_and_sampling(nominal):
     assert len({len(v) for v in columns.values()}) == 1
     assert np.all(np.diff(columns["time_s"]) >= 0)
     assert columns["time_s"][-1] == nominal.time[-1]
+
+
+def test_target_and_pursuer_may_differ(tmp_path, nominal):
+    """A heavier pursuer (mass and inertias x1.3, from a user's vehicle file) hits harder."""
+    text = (ROOT / "src" / "pitsim" / "vehicles" / "big_sedan.toml").read_text()
+    for key, value in (("mass_rolling", 1527), ("mass_nonrolling", 180),
+                       ("yaw_inertia", 3200), ("roll_inertia", 850)):
+        text = text.replace(f"{key} = {value} ", f"{key} = {1.3 * value} ")
+    (tmp_path / "heavy.toml").write_text(text)
+    heavy = simulate(Scenario(pursuer_vehicle=str(tmp_path / "heavy.toml")))
+    assert heavy.pursuer_vehicle.mass == pytest.approx(1.3 * nominal.pursuer_vehicle.mass)
+    assert heavy.target_vehicle.mass == nominal.target_vehicle.mass
+    assert heavy.metrics.yaw_rate_index_rad_s < nominal.metrics.yaw_rate_index_rad_s < 0
+
+
+ROOT = Path(__file__).resolve().parents[1]

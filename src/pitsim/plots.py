@@ -38,7 +38,13 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
         result.target_vehicle.front_overhang + result.target_vehicle.rear_overhang
     interval = interval or max(0.1, 1.4 * length / s.speed)
     times = np.arange(t0, result.time[-1] + 1e-9, interval)
-    fig, ax = plt.subplots(figsize=(15, 5.2), layout="constrained")
+    xs = np.concatenate([result.target.X[shown], result.pursuer.X[shown]])
+    ys = np.concatenate([result.target.Y[shown], result.pursuer.Y[shown]])
+    span_x = np.ptp(xs) + 2 * length
+    span_y = np.ptp(ys) + 2 * length
+    width = 15.0
+    height = float(np.clip(0.8 * width * span_y / span_x + 1.0, 3.5, 11.0))
+    fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
     for track, vehicle, color, label in (
             (result.target, result.target_vehicle, TARGET_COLOR, "target"),
             (result.pursuer, result.pursuer_vehicle, PURSUER_COLOR, "pursuer")):
@@ -47,8 +53,13 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
         for n, t in enumerate(times):
             i = min(int(np.searchsorted(result.time, t)), len(result.time) - 1)
             alpha = 0.25 + 0.6 * n / max(1, len(times) - 1)
-            ax.add_patch(Polygon(_outline(track, vehicle, i), closed=True, fill=False,
-                                 ec=color, lw=1.2, alpha=alpha))
+            corners = _outline(track, vehicle, i)
+            ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.2,
+                                 alpha=alpha))
+            front = corners[[3, 0]]  # front-right to front-left: the bumper, drawn heavy
+            ax.plot(front[:, 0], front[:, 1], color=color, lw=3.2, alpha=alpha,
+                    solid_capstyle="butt", label=f"{label} (heavy edge: front)" if n == 0
+                    else None)
             if track is result.target:
                 ax.annotate(f"{t:.1f}s", (track.X[i], track.Y[i]), fontsize=7,
                             color="0.35", ha="center", va="center")
@@ -71,10 +82,10 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
         f"index {np.degrees(m.yaw_rate_index_rad_s):.0f} deg/s, target heading change "
         f"{np.degrees(m.heading_change_rad):.0f} deg, outlines every {interval:.2f} s")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.autoscale_view()
     path = Path(path)
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=130, bbox_inches="tight", format="png")
     plt.close(fig)
     return path
 
@@ -107,6 +118,6 @@ def plot_states(result, path: str | Path) -> Path:
     fig.suptitle("Target response (contacts shaded; the first uses the collision model's "
                  "half-sine force profile)", fontsize=10)
     path = Path(path)
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=130, format="png")
     plt.close(fig)
     return path

@@ -184,6 +184,52 @@ def impact(
         f"residual {s['residual']:.1e}")
 
 
+study_app = typer.Typer(no_args_is_help=True, help="Parameter studies over scenario keys.")
+app.add_typer(study_app, name="study")
+
+
+@study_app.command("grid")
+def study_grid(
+    vary: Annotated[list[str], typer.Option(
+        "--vary", metavar="KEY=V1,V2,...",
+        help="a varied scenario key (1 to 3 of them); a unit on the last value applies to "
+             "all, e.g. steering_rate=100,180,260,340deg/s")],
+    assignments: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")] = None,
+    out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-study"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+) -> None:
+    """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
+    Writes results.zarr (xarray), results.csv and cases.jsonl."""
+    from pitsim.studies.grid import Axis, run_grid
+
+    try:
+        axes = [Axis.parse(v) for v in vary]
+        base = dict(parse_assignment(a) for a in assignments or [])
+        dataset = run_grid(axes, base, out, progress=not quiet)
+    except ConfigError as exc:
+        _fail(str(exc))
+    failed = int((dataset["error"].values != "").sum())
+    if not quiet:
+        console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
+                      "results.zarr, results.csv, cases.jsonl")
+
+
+@app.command()
+def figures(
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-figures"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars")] = False,
+) -> None:
+    """Regenerate the paper's Figs. 6-9 (PNG and SVG, with the data behind them)."""
+    from pitsim.studies.paper import paper_figures
+
+    made = paper_figures(out, progress=not quiet)
+    if not quiet:
+        console.print(f"wrote Figs. 6-9 into {out}/ (fig6..fig9 .png/.svg, tables.md, data "
+                      f"folders fig6/, fig7/, fig8/, fig9_timeseries.csv)")
+        console.print(made["tables"].read_text(), markup=False, highlight=False)
+
+
 def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
     try:

@@ -1,0 +1,1 @@
+"""Parameter studies: grids over scenario keys and the paper's figures."""

@@ -1,0 +1,299 @@
+"""Grid studies over one to three scenario keys, resumable, saved as labelled xarray data.
+
+Every case is a validated Scenario: the base (defaults, --set) with the grid's values. Finished
+cases are appended, one JSON line each, to ``DIR/cases.jsonl`` as soon as they finish; a rerun
+into the same folder reuses every case whose resolved scenario (all keys, SI values) is already
+there, so an interrupted study resumes where it stopped and a changed --set recomputes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
+from pitsim.metrics import Metrics
+from pitsim.simulate import SimulationError, simulate
+from pitsim.units import from_si
+
+CASES_FILE = "cases.jsonl"
+METRIC_NAMES = tuple(f.name for f in fields(Metrics))
+MAX_DIMENSIONS = 3
+
+_UNIT_SUFFIX = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z].*)$")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One varied scenario key and its values, as the user gave them."""
+
+    key: str
+    values: tuple[Any, ...]
+
+    @classmethod
+    def parse(cls, text: str) -> Axis:
+        """``KEY=V1,V2,...``; a unit on the last value applies to the bare ones before it
+        (``steering_rate=100,180,260,340deg/s``)."""
+        key, value = parse_assignment(text)
+        if key not in Scenario.model_fields:
+            raise ConfigError(f"--vary {key}: unknown key (pitsim run --help lists the keys)")
+        raw = [v.strip() for v in text.partition("=")[2].split(",")]
+        if not raw or any(v == "" for v in raw):
+            raise ConfigError(f"--vary {text!r}: expected KEY=V1,V2,... with no empty value")
+        match = _UNIT_SUFFIX.match(raw[-1])
+        unit = match.group(2).strip() if match else None
+        values = []
+        for item in raw:
+            try:
+                number = float(item)
+            except ValueError:
+                values.append(item.strip("'\""))
+                continue
+            values.append(f"{number} {unit}" if unit else number)
+        return cls(key, tuple(values))
+
+
+def _case_key(scenario: Scenario) -> str:
+    text = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _coordinate(scenario: Scenario, key: str) -> Any:
+    return getattr(scenario, key)
+
+
+def load_finished(out: Path) -> dict[str, dict]:
+    """Finished cases of a study folder by case key (a torn last line is ignored)."""
+    finished = {}
+    path = out / CASES_FILE
+    if not path.exists():
+        return finished
+    with path.open() as stream:
+        for line in stream:
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by an interrupt: that case is simply run again
+            finished[record["key"]] = record
+    return finished
+
+
+def run_case(scenario: Scenario) -> dict:
+    """Metrics of one case, or the reason it has none."""
+    try:
+        return {"metrics": simulate(scenario).metrics.as_dict(), "error": ""}
+    except (SimulationError, ConfigError) as exc:
+        return {"metrics": None, "error": str(exc)}
+
+
+def plan_grid(axes: list[Axis], base: dict) -> list[tuple[tuple[int, ...], Scenario]]:
+    """Every case of the grid, validated before anything runs."""
+    if not 1 <= len(axes) <= MAX_DIMENSIONS:
+        raise ConfigError(f"a grid varies 1 to {MAX_DIMENSIONS} keys, got {len(axes)}")
+    keys = [a.key for a in axes]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"--vary names a key twice: {keys}")
+    if set(keys) & set(base):
+        raise ConfigError(f"a key is both varied and set: {sorted(set(keys) & set(base))}")
+    cases = []
+    for index in itertools.product(*(range(len(a.values)) for a in axes)):
+        overrides = dict(base)
+        overrides.update({a.key: a.values[i] for a, i in zip(axes, index, strict=True)})
+        cases.append((index, load_scenario(None, overrides)))
+    return cases
+
+
+def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "study",
+             progress: bool = True):
+    """Run (or resume) a grid study; returns its xarray Dataset and writes it to ``out``:
+    ``results.zarr`` (the Dataset), ``results.csv`` (a row a case) and ``cases.jsonl``."""
+    out = Path(out)
+    base = dict(base or {})
+    cases = plan_grid(axes, base)
+    out.mkdir(parents=True, exist_ok=True)
+    finished = load_finished(out)
+    todo = [(i, s) for i, s in cases if _case_key(s) not in finished]
+    with (out / CASES_FILE).open("a") as log, _progress(progress, len(cases)) as bar:
+        bar.advance(len(cases) - len(todo))
+        for _, scenario in todo:
+            record = {"key": _case_key(scenario), **run_case(scenario)}
+            log.write(json.dumps(record) + "\n")
+            log.flush()
+            finished[record["key"]] = record
+            bar.advance(1)
+    dataset = grid_dataset(axes, cases, finished, base)
+    write_results(dataset, out)
+    return dataset
+
+
+class _NoProgress:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def advance(self, n):
+        pass
+
+
+class _RichProgress:
+    def __init__(self, total):
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.progress = Progress(TextColumn("cases"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
+                                 transient=False)
+        self.total = total
+        self.done = 0
+        self.fresh = 0
+        self.start = None
+
+    def __enter__(self):
+        import time
+
+        self.progress.__enter__()
+        self.start = time.perf_counter()
+        self.task = self.progress.add_task("grid", total=self.total, rate="")
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def advance(self, n):
+        import time
+
+        self.done += n
+        if self.start is not None and self.done > n:
+            self.fresh += n
+        elapsed = time.perf_counter() - self.start
+        rate = f"{self.fresh / elapsed:.0f} cases/s" if elapsed > 0 and self.fresh else ""
+        self.progress.update(self.task, completed=self.done, rate=rate)
+
+
+def _progress(enabled: bool, total: int):
+    return _RichProgress(total) if enabled else _NoProgress()
+
+
+def grid_dataset(axes, cases, finished, base):
+    """The labelled Dataset of a grid: dimensions = varied keys (SI coordinates)."""
+    import xarray as xr
+
+    shape = tuple(len(a.values) for a in axes)
+    data = {name: np.full(shape, np.nan) for name in METRIC_NAMES}
+    errors = np.full(shape, "", dtype=object)
+    coords: dict[str, list] = {a.key: [None] * len(a.values) for a in axes}
+    for index, scenario in cases:
+        for axis, i in zip(axes, index, strict=True):
+            coords[axis.key][i] = _coordinate(scenario, axis.key)
+        record = finished[_case_key(scenario)]
+        if record["metrics"] is None:
+            errors[index] = record["error"]
+            continue
+        for name in METRIC_NAMES:
+            data[name][index] = float(record["metrics"][name])
+    dims = [a.key for a in axes]
+    variables = {name: (dims, values, {"units": _metric_unit(name)})
+                 for name, values in data.items()}
+    variables["error"] = (dims, errors.astype(str), {"description": "why a case has no result"})
+    coordinates = {}
+    for key in dims:
+        unit = _si_unit(key)
+        coordinates[key] = (key, np.asarray(coords[key]), {"units": unit} if unit else {})
+    return xr.Dataset(variables, coords=coordinates, attrs={
+        "title": "pitsim grid study",
+        "base_overrides": json.dumps(base, default=str),
+        "units": "SI; metric units are in their names",
+    })
+
+
+def _metric_unit(name: str) -> str:
+    for suffix, unit in (("_rad_s", "rad/s"), ("_rad", "rad"), ("_m_s", "m/s"), ("_s", "s"),
+                         ("_m", "m")):
+        if name.endswith(suffix):
+            return unit
+    return "1"
+
+
+def _si_unit(key: str) -> str:
+    from pitsim.config import _unit_of
+
+    unit = _unit_of(Scenario.model_fields[key])
+    if unit is None or unit.si == "dimensionless":
+        return ""
+    return unit.si
+
+
+def display_values(key: str, values) -> list:
+    """Coordinates in the unit a person gives the key in (deg/s for steering_rate)."""
+    from pitsim.config import _unit_of
+
+    unit = _unit_of(Scenario.model_fields[key])
+    if unit is None:
+        return list(values)
+    return [from_si(float(v), unit.input, unit.si) for v in values]
+
+
+def write_results(dataset, out: Path) -> None:
+    """results.zarr and results.csv (the CSV in display units for the varied keys)."""
+    import shutil
+
+    zarr_path = out / "results.zarr"
+    tmp = out / ".results.zarr.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    dataset.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
+    shutil.rmtree(zarr_path, ignore_errors=True)
+    tmp.rename(zarr_path)
+    dims = list(dataset.dims)
+    rows = []
+    for index in itertools.product(*(range(dataset.sizes[d]) for d in dims)):
+        point = dict(zip(dims, index, strict=True))
+        row = {}
+        for d in dims:
+            value = dataset[d].values[point[d]]
+            row[d] = display_values(d, [value])[0] if isinstance(value, float | np.floating) \
+                else value
+        for name in (*METRIC_NAMES, "error"):
+            value = dataset[name].isel(point).values.item()
+            row[name] = value
+        rows.append(row)
+    header = [f"{d}_{_display_unit(d)}" if _display_unit(d) else d for d in dims]
+    header += [*METRIC_NAMES, "error"]
+    csv_tmp = out / ".results.csv.tmp"
+    import csv
+
+    with csv_tmp.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([_csv(v) for v in row.values()])
+    csv_tmp.replace(out / "results.csv")
+
+
+def _display_unit(key: str) -> str:
+    from pitsim.config import _unit_of
+
+    unit = _unit_of(Scenario.model_fields[key])
+    if unit is None or unit.input == "dimensionless":
+        return ""
+    return unit.input.replace("/", "_")
+
+
+def _csv(value) -> str:
+    if isinstance(value, float | np.floating):
+        return "" if math.isnan(value) else f"{value:.9g}"
+    return str(value)

@@ -1,10 +1,14 @@
+import os
+
 import pytest
 from hypothesis import HealthCheck, settings
 
 from pitsim.config import load_vehicle
 
 # The first call of a compiled function compiles it: no per-example deadline.
+# In CI the examples are fixed (derandomize) so that a run is reproducible; locally they vary.
 settings.register_profile("pitsim", deadline=None, max_examples=60,
+                          derandomize=bool(os.environ.get("CI")),
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("pitsim")
 

@@ -37,53 +37,61 @@ def cross(rx, ry, px, py):
 
 
 def classical_planar_impulse(m1, i1, r1, v1, w1, m2, i2, r2, v2, w2, n, e, mu):
-    """Newton's impact law for two planar rigid bodies, all vectors in one frame.
+    """Newton's impact law with Brach's friction rule for two planar rigid bodies, all vectors
+    in one frame.
 
-    The impulse on body 1 is P = Pn (n + s mu t), t = (-ny, nx), s opposing the sliding of
-    body 1's point relative to body 2's; Pn follows from (u+ . n) = -e (u . n) with
-    u = v1 + w1 x r1 - v2 - w2 x r2, which is linear in Pn.
+    The impulse on body 1 is P = Pn n + Pt t, t = (-ny, nx); u = v1 + w1 x r1 - v2 - w2 x r2
+    changes linearly with (Pn, Pt). Sticking: (u+ . n) = -e (u . n) and (u+ . t) = 0; valid if
+    Pn > 0 and |Pt| <= mu Pn; otherwise sliding with Pt = sign(Pt_stick) mu Pn.
     """
     t = (-n[1], n[0])
 
-    def point_velocity(v, w, r):
-        return v[0] - w * r[1], v[1] + w * r[0]
-
-    def relative(v1, w1, v2, w2):
-        a = point_velocity(v1, w1, r1)
-        b = point_velocity(v2, w2, r2)
-        return a[0] - b[0], a[1] - b[1]
-
-    u = relative(v1, w1, v2, w2)
-    slide = u[0] * t[0] + u[1] * t[1]
-    s = -math.copysign(1.0, slide) if slide != 0 else 0.0
-    d = (n[0] + s * mu * t[0], n[1] + s * mu * t[1])
-
-    def post(pn):
-        p = (pn * d[0], pn * d[1])
+    def post(pn, pt):
+        p = (pn * n[0] + pt * t[0], pn * n[1] + pt * t[1])
         v1p = (v1[0] + p[0] / m1, v1[1] + p[1] / m1)
         w1p = w1 + cross(*r1, *p) / i1
         v2p = (v2[0] - p[0] / m2, v2[1] - p[1] / m2)
         w2p = w2 - cross(*r2, *p) / i2
         return v1p, w1p, v2p, w2p, p
 
-    un = u[0] * n[0] + u[1] * n[1]
-    v1p, w1p, v2p, w2p, _ = post(1.0)
-    u1 = relative(v1p, w1p, v2p, w2p)
-    k = (u1[0] * n[0] + u1[1] * n[1]) - un
-    return post(-(1.0 + e) * un / k)
+    def relative(pn, pt):
+        v1p, w1p, v2p, w2p, _ = post(pn, pt)
+        a = (v1p[0] - w1p * r1[1], v1p[1] + w1p * r1[0])
+        b = (v2p[0] - w2p * r2[1], v2p[1] + w2p * r2[0])
+        d = (a[0] - b[0], a[1] - b[1])
+        return np.array([d[0] * n[0] + d[1] * n[1], d[0] * t[0] + d[1] * t[1]])
+
+    u0 = relative(0.0, 0.0)
+    k = np.column_stack([relative(1.0, 0.0) - u0, relative(0.0, 1.0) - u0])
+    pn, pt = np.linalg.solve(k, [-(1.0 + e) * u0[0], -u0[1]])
+    if pn <= 0 or abs(pt) > mu * pn:
+        ratio = math.copysign(mu, pt)
+        pn = -(1.0 + e) * u0[0] / (k[0, 0] + ratio * k[0, 1])
+        pt = ratio * pn
+    return post(pn, pt)
 
 
 def state(vx, vy, r, p=0.0, phi=0.0):
     return VehicleState(0.0, 0.0, 0.0, vx, vy, r, p, phi)
 
 
-pit_like = st.fixed_dictionaries({
-    "v1x": st.floats(10, 35), "v1y": st.floats(-1, 1), "r1": st.floats(-0.5, 0.5),
-    "v2x": st.floats(10, 35), "v2y": st.floats(-1, 1), "r2": st.floats(-0.5, 0.8),
-    "x1": st.floats(-2.7, -1.5), "x2": st.floats(1.0, 2.0),
-    "gamma_deg": st.floats(60, 120), "theta2_deg": st.floats(-15, 25),
-    "e": st.floats(0, 1), "mu": st.floats(0, 0.3),
-})
+def impact_cases(max_speed_difference, max_restitution):
+    """Pre-impact configurations; the pursuer's speed within +-max_speed_difference."""
+    return st.fixed_dictionaries({
+        "v1x": st.floats(10, 35), "dv": st.floats(-max_speed_difference, max_speed_difference),
+        "v1y": st.floats(-1, 1), "r1": st.floats(-0.5, 0.5),
+        "v2y": st.floats(-1, 1), "r2": st.floats(-0.5, 0.8),
+        "x1": st.floats(-2.7, -1.5), "x2": st.floats(1.0, 2.0),
+        "gamma_deg": st.floats(60, 120), "theta2_deg": st.floats(-15, 25),
+        "e": st.floats(0, max_restitution), "mu": st.floats(0, 0.3),
+    }).map(lambda c: {**c, "v2x": c["v1x"] + c["dv"]})
+
+
+# PIT-like: similar speeds and restitutions of light impacts, where Newton's restitution with
+# sliding friction creates no energy and the energy limit of the impulsive limit is inactive
+pit_like = impact_cases(3.0, 0.8)
+# anything: independent speeds and e up to 1 (the energy limit may be active)
+any_impact = impact_cases(25.0, 1.0)
 
 
 def pit_case(c, side=1.0):
@@ -161,9 +169,10 @@ def kinetic_energy(p, vx, vy, r, q):
     return 0.5 * mass * vx * vx + 0.5 * v @ m3 @ v
 
 
-@given(pit_like)
+@given(any_impact)
 def test_impulsive_limit_creates_no_energy(sedan_params, c):
-    """e <= 1 and friction opposing the sliding: kinetic energy does not grow."""
+    """e <= 1, friction against the sliding, ratio limited by the energy loss (Brach 1989):
+    kinetic energy does not grow."""
     target, pursuer, g, normal = pit_case(c)
     if normal > -0.05:
         return
@@ -176,6 +185,29 @@ def test_impulsive_limit_creates_no_energy(sedan_params, c):
              + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
                               res.pursuer_yaw_rate, res.pursuer_roll_rate))
     assert after <= before + 1e-6  # [J]
+
+
+def test_energy_limit_of_the_impulse_ratio(sedan_params):
+    """A case hypothesis found: e = 0.97, an oblique eccentric hit at 33 m/s. With the full
+    Pt = mu Pn, Newton's restitution would create 2.2 kJ; the admissible ratio is lower and the
+    impact then loses no energy, with |Pt| < mu Pn while still sliding."""
+    c = {"v1x": 33.0865, "v1y": -0.3337, "r1": -0.1593, "v2x": 34.1658, "v2y": 0.3666,
+         "r2": 0.0929, "x1": -1.6009, "x2": 1.7502, "gamma_deg": 68.105, "theta2_deg": 12.595,
+         "e": 0.9658, "mu": 0.2603}
+    target, pursuer, g, _ = pit_case(c)
+    res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
+                       (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
+    assert res.converged
+    before = (kinetic_energy(sedan_params, target.vx, target.vy, target.yaw_rate, 0.0)
+              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0.0))
+    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
+                            res.target_roll_rate)
+             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
+                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    assert after <= before and after > before - 1.0  # [J]: at the bound, no energy made
+    pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
+    pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
+    assert 0 < abs(pt) < c["mu"] * pn
 
 
 def test_elastic_frictionless_impulse_conserves_energy(sedan_params):
@@ -221,12 +253,44 @@ def test_restitution_ratio_and_action_reaction_hold_at_any_duration(
     assert abs(post + e * pre) < 1e-9  # [m/s], Eq. 11
     pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
     pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
-    if normal < -1.0:  # a real impact: the tire forces of the window cannot reverse it
-        assert pn > 0  # the pursuer pushes, never pulls
-    assert abs(abs(pt) - mu * pn) < 1e-6  # [N s], Eq. 12
+    if duration == 0.0:  # with Delta t > 0 the window's tire forces may separate the cars
+        assert pn > 0  # faster than e v_n and Eq. 11 then asks for a pull (docs/design.md)
+    _, slide_post = contact_relative_velocity(
+        (res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
+        (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate),
+        g, theta2_post, *levers)
+    if model == CONSISTENT and abs(slide_post) < 1e-9:  # stuck: Coulomb, |Pt| <= mu |Pn|
+        assert abs(pt) <= mu * abs(pn) + 1e-6
+    else:
+        assert abs(abs(pt) - mu * abs(pn)) < 1e-6  # [N s], Eq. 12
     reaction = rot(g.theta2, res.pursuer_impulse_x, res.pursuer_impulse_y)
     assert abs(res.impulse_x + reaction[0]) < 1e-6  # [N s], Eq. 13
     assert abs(res.impulse_y + reaction[1]) < 1e-6
+
+
+def test_friction_never_reverses_the_sliding(sedan_params):
+    """Coulomb (Brach): a large mu stops the tangential sliding with |Pt| < mu Pn, it does not
+    reverse it; the printed fixed ratio (paper_literal) drives it backwards."""
+    c = {"v1x": 17.88, "v1y": 0.0, "r1": 0.0, "v2x": 17.5, "v2y": 0.5, "r2": 0.4,
+         "x1": -2.557, "x2": 1.833, "gamma_deg": 90.0, "theta2_deg": 8.0, "e": 0.45, "mu": 0.9}
+    target, pursuer, g, _ = pit_case(c)
+    for model, stops in ((CONSISTENT, True), (PAPER_LITERAL, False)):
+        levers = contact_levers(g, sedan_params, sedan_params, model)
+        _, slide = contact_relative_velocity(motion(target), motion(pursuer), g, g.theta2,
+                                             *levers)
+        res = solve_impact(target, pursuer, g, ImpactCoefficients(0.45, 0.9, 0.0),
+                           (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params,
+                           ModelOptions(0.8, SLIP_BOUNDED, model, LINEAR_INCREMENT))
+        post = ((res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
+                (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate))
+        _, slide_post = contact_relative_velocity(*post, g, g.theta2, *levers)
+        pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
+        pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
+        assert abs(slide) > 0.1  # [m/s] sliding before
+        if stops:
+            assert abs(slide_post) < 1e-9 and abs(pt) < 0.9 * pn
+        else:
+            assert slide_post * slide < 0 and abs(slide_post) > 0.1  # reversed
 
 
 def test_tangential_impulse_opposes_sliding(sedan_params):

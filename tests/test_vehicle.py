@@ -23,10 +23,12 @@ from pitsim.core.vehicle import (
 
 @given(st.floats(5, 40), st.floats(-0.5, 0.5), st.floats(-0.05, 0.05))
 def test_bounded_slip_equals_paper_form_for_small_angles(u, v, steer):
-    """For u > 0 and small angles the bounded slip is the paper's delta - v/u (Eq. 4)."""
+    """For u > 0 the bounded slip is delta - atan(v/u) exactly, so it differs from the paper's
+    delta - v/u (Eq. 4) by at most |v/u|^3 / 3."""
     bounded = slip_angle(u, v, steer, SLIP_BOUNDED)
     paper = slip_angle(u, v, steer, SLIP_PAPER)
-    assert abs(bounded - paper) < 2e-4 + 0.3 * abs(paper) ** 3  # [rad], third-order terms
+    assert bounded == pytest.approx(steer - math.atan(v / u), abs=1e-14)
+    assert abs(bounded - paper) <= abs(v / u) ** 3 / 3 + 1e-14  # [rad]
 
 
 @given(st.floats(-40, 40), st.floats(-40, 40))

@@ -11,7 +11,8 @@ Eq. 14 with A evaluated at the pre-impact values.
 Errata of the printed equations corrected here (DESIGN.md section 3): the restitution row uses
 the full normal velocities of both contact points (b, c, d); the tire integral is
 dt F_pre + dt/2 (F_post - F_pre) (f); the (m_R g h - K_s) phi term of Eq. 6 is integrated (g);
-the tangential impulse opposes the relative sliding (h). Beyond the errata (docs/design.md),
+the tangential impulse opposes the relative sliding and never reverses it (h; Brach's
+critical impulse ratio). Beyond the errata (docs/design.md),
 the contact-point velocities of Eqs. 11-12 include the sideways motion of the rolling body
 (the kinematics that goes with the roll moment of Eq. 6, so that e = 1 and mu = 0 conserve
 energy), and the restitution compares the post-impact velocities in the relative heading
@@ -26,8 +27,8 @@ import numpy as np
 
 from pitsim.core._jit import jit
 from pitsim.core.tires import SLIP_PAPER
-from pitsim.core.types import GRAVITY
-from pitsim.core.vehicle import axle_forces, linear_axle_forces
+from pitsim.core.types import GRAVITY, ImpactCoefficients
+from pitsim.core.vehicle import axle_forces, kinetic_energy, linear_axle_forces
 
 CONSISTENT = 0
 PAPER_LITERAL = 1
@@ -181,30 +182,14 @@ def motion_of(state):
 
 
 @jit
-def sliding_friction_sign(pre_target, pre_pursuer, geometry, target_lever, pursuer_lever,
-                          collision_model):
-    """Sign s of Pt = s mu Pn: the tangential impulse on the target opposes its sliding
-    relative to the pursuer (Erratum h); PAPER_LITERAL keeps the printed fixed sign +1."""
-    if collision_model == PAPER_LITERAL:
-        return 1.0
-    _, tangential = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer),
-                                              geometry, geometry.theta2, target_lever,
-                                              pursuer_lever)
-    if tangential > 0.0:
-        return -1.0
-    if tangential < 0.0:
-        return 1.0
-    return 0.0
-
-
-@jit
 def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
-                    target_params, pursuer_params, options, friction_sign):
+                    target_params, pursuer_params, options, friction_sign, stick):
     """The 12 residuals of Eqs. 7-13 (Eq. 14), scaled to velocity units.
 
     x: the 12 unknowns; pre_*: VehicleState before the window; geometry: ContactGeometry;
     coefficients: ImpactCoefficients; steering: (target pre, target post, pursuer pre,
-    pursuer post) road-wheel angles [rad]; friction_sign: from ``sliding_friction_sign``.
+    pursuer post) road-wheel angles [rad]; friction_sign: s in Pt = s mu Pn (Eq. 12);
+    stick: replace Eq. 12 by "no tangential sliding at separation" (Brach's critical ratio).
     """
     g = geometry
     out = np.empty(12)
@@ -236,39 +221,29 @@ def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering
             pre_pursuer.yaw_rate + x[6] - pre_target.yaw_rate - x[2])
     lever_1, lever_2 = contact_levers(g, target_params, pursuer_params,
                                       options.collision_model)
-    post_normal, _ = contact_relative_velocity((x[0], x[1], x[2], x[3]),
-                                               (x[4], x[5], x[6], x[7]), g, theta2_post,
-                                               lever_1, lever_2)
+    post_normal, post_tangential = contact_relative_velocity(
+        (x[0], x[1], x[2], x[3]), (x[4], x[5], x[6], x[7]), g, theta2_post, lever_1, lever_2)
     pre_normal, _ = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer), g,
                                               g.theta2, lever_1, lever_2)
     out[10] = post_normal + coefficients.restitution * pre_normal
-    # Eq. 12: Pt = s mu Pn
-    normal = px * cg + py * sg
-    tangential = -px * sg + py * cg
-    out[11] = (tangential - friction_sign * coefficients.tangential_ratio * normal) / mass
+    # Eq. 12: Pt = s mu Pn, or sticking: no tangential sliding when the cars separate
+    if stick:
+        out[11] = post_tangential
+    else:
+        normal = px * cg + py * sg
+        tangential = -px * sg + py * cg
+        out[11] = (tangential - friction_sign * coefficients.tangential_ratio * normal) / mass
     return out
 
 
 @jit
-def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
-                 pursuer_params, options):
-    """Solve the collision model (Eq. 14) by damped Newton iteration; returns an ImpactResult.
+def _newton(x, args):
+    """Damped Newton iteration on ``impact_residual(x, *args)``; returns (x, iterations,
+    largest scaled residual).
 
-    Starts from the pre-impact states with zero impulse, so the first step is the linear solve
-    with A at the pre-impact values. The Jacobian is by central differences; each step is
-    halved until the largest residual falls, which keeps the iteration from cycling across
-    the kinks of the saturated tire law. Converged when the largest scaled residual is below
-    NEWTON_TOLERANCE; ``converged`` is False otherwise.
+    The Jacobian is by central differences; each step is halved until the largest residual
+    falls, which keeps the iteration from cycling across the kinks of the saturated tire law.
     """
-    lever_1, lever_2 = contact_levers(geometry, target_params, pursuer_params,
-                                      options.collision_model)
-    sign = sliding_friction_sign(pre_target, pre_pursuer, geometry, lever_1, lever_2,
-                                 options.collision_model)
-    x = np.zeros(12)
-    x[0], x[1], x[2], x[3] = motion_of(pre_target)
-    x[4], x[5], x[6], x[7] = motion_of(pre_pursuer)
-    args = (pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
-            pursuer_params, options, sign)
     jac = np.empty((12, 12))
     f = impact_residual(x, *args)
     norm = np.max(np.abs(f))
@@ -301,6 +276,105 @@ def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, targ
         f = f_trial
         norm = norm_trial
         iterations += 1
+    return x, iterations, norm
+
+
+@jit
+def _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params):
+    """Kinetic energy after minus before the impulse [J]."""
+    before = (kinetic_energy(pre_target.vx, pre_target.vy, pre_target.yaw_rate,
+                             pre_target.roll_rate, target_params)
+              + kinetic_energy(pre_pursuer.vx, pre_pursuer.vy, pre_pursuer.yaw_rate,
+                               pre_pursuer.roll_rate, pursuer_params))
+    after = (kinetic_energy(x[0], x[1], x[2], x[3], target_params)
+             + kinetic_energy(x[4], x[5], x[6], x[7], pursuer_params))
+    return after - before
+
+
+@jit
+def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params):
+    """Impulsive limit: the largest impulse ratio <= ``ratio`` that creates no kinetic energy.
+
+    Newton's (kinematic) restitution with a friction impulse can create energy in eccentric,
+    oblique impacts at high e (Kane & Levinson 1985; Stronge 1990). Brach (J. Appl. Mech. 56,
+    1989) bounds the admissible ratio by the energy loss as well as by mu and mu_0; at ratio 0
+    the impact creates no energy for e <= 1, so bisection finds the bound.
+    """
+    pre_target, pre_pursuer = base[0], base[1]
+    lo = 0.0
+    hi = ratio
+    best = x.copy()
+    iterations = 0
+    found = False
+    norm = np.inf
+    for _ in range(60):
+        if hi - lo < 1e-10:
+            break
+        mid = 0.5 * (lo + hi)
+        trial, more, trial_norm = _newton(best.copy(), _with_ratio(base, mid) + (sign, False))
+        iterations += more
+        if _energy_change(trial, pre_target, pre_pursuer, target_params, pursuer_params) <= 0.0:
+            lo = mid
+            best = trial
+            norm = trial_norm
+            found = True
+        else:
+            hi = mid
+    if not found:
+        best, more, norm = _newton(best.copy(), _with_ratio(base, 0.0) + (sign, False))
+        iterations += more
+    return best, iterations, norm
+
+
+@jit
+def _with_ratio(base, ratio):
+    c = base[3]
+    return (base[0], base[1], base[2], ImpactCoefficients(c.restitution, ratio, c.duration),
+            base[4], base[5], base[6], base[7])
+
+
+@jit
+def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
+                 pursuer_params, options):
+    """Solve the collision model (Eq. 14) by damped Newton iteration; returns an ImpactResult.
+
+    Newton starts from the pre-impact states with zero impulse, so its first step is the
+    linear solve with A at the pre-impact values. The tangential impulse (Eq. 12) follows
+    Brach's planar impact model (Brach, Mechanical Impact Dynamics, 1991; used in accident
+    reconstruction): first the critical ratio mu_0 = Pt/Pn at which the contact points stop
+    sliding at separation is solved for; if 0 <= |mu_0| <= mu (and Pn > 0) the contact sticks
+    with Pt = mu_0 Pn, otherwise it slides with |Pt| = mu Pn in the direction of the sticking
+    Pt, against the sliding (Erratum h). Friction thus slows the sliding down to zero but
+    never reverses it. In the impulsive limit the ratio is further limited so that the impact
+    creates no kinetic energy (Brach 1989; ``_limit_to_no_energy_gain``). PAPER_LITERAL keeps
+    the printed Pt = mu Pn. Converged when the largest scaled residual is below
+    NEWTON_TOLERANCE.
+    """
+    x = np.zeros(12)
+    x[0], x[1], x[2], x[3] = motion_of(pre_target)
+    x[4], x[5], x[6], x[7] = motion_of(pre_pursuer)
+    base = (pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
+            pursuer_params, options)
+    if options.collision_model == PAPER_LITERAL:
+        x, iterations, norm = _newton(x, (*base, 1.0, False))
+    else:
+        x, iterations, norm = _newton(x, (*base, 0.0, True))
+        cg = cos(geometry.gamma)
+        sg = sin(geometry.gamma)
+        normal = x[8] * cg + x[9] * sg
+        tangential = -x[8] * sg + x[9] * cg
+        sign = 1.0 if tangential > 0.0 else -1.0  # the direction that stops the sliding
+        ratio = coefficients.tangential_ratio
+        if normal <= 0.0 or abs(tangential) > ratio * normal:
+            x, more, norm = _newton(x, (*base, sign, False))  # sliding: |Pt| = mu Pn
+            iterations += more
+        else:
+            ratio = abs(tangential) / normal  # sticking: the critical ratio mu_0
+        if coefficients.duration == 0.0 and _energy_change(
+                x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
+            x, more, norm = _limit_to_no_energy_gain(x, base, sign, ratio, target_params,
+                                                     pursuer_params)
+            iterations += more
     return ImpactResult(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10],
                         x[11], iterations, norm, norm < NEWTON_TOLERANCE)
 

@@ -129,3 +129,15 @@ def steady_state_sideslip_weight(vx, params):
     mass = params.mass_rolling + params.mass_nonrolling
     wheelbase = params.a + params.b
     return params.b - params.a * mass * vx * vx / (wheelbase * params.cornering_rear)
+
+
+@jit
+def kinetic_energy(vx, vy, yaw_rate, roll_rate, params):
+    """Kinetic energy [J] of the 4-DOF model: M vx^2/2 + q^T M3 q / 2, q = (vy, r, p), with the
+    symmetric mass matrix M3 of Eqs. 4-6 (the sprung mass swinging about the roll axis)."""
+    p = params
+    mass = p.mass_rolling + p.mass_nonrolling
+    mrh = p.mass_rolling * p.roll_arm
+    return 0.5 * (mass * vx * vx + mass * vy * vy + p.yaw_inertia * yaw_rate * yaw_rate
+                  + p.roll_inertia * roll_rate * roll_rate) \
+        - mrh * vy * roll_rate + p.product_inertia * yaw_rate * roll_rate

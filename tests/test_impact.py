@@ -255,12 +255,8 @@ def test_restitution_ratio_and_action_reaction_hold_at_any_duration(
     pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
     if duration == 0.0:  # with Delta t > 0 the window's tire forces may separate the cars
         assert pn > 0  # faster than e v_n and Eq. 11 then asks for a pull (docs/design.md)
-    _, slide_post = contact_relative_velocity(
-        (res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
-        (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate),
-        g, theta2_post, *levers)
-    if model == CONSISTENT and abs(slide_post) < 1e-9:  # stuck: Coulomb, |Pt| <= mu |Pn|
-        assert abs(pt) <= mu * abs(pn) + 1e-6
+    if model == CONSISTENT and duration == 0.0:  # Brach: sticking or energy-limited ratio
+        assert abs(pt) <= mu * abs(pn) + 1e-6  # [N s]
     else:
         assert abs(abs(pt) - mu * abs(pn)) < 1e-6  # [N s], Eq. 12
     reaction = rot(g.theta2, res.pursuer_impulse_x, res.pursuer_impulse_y)

@@ -162,3 +162,17 @@ def test_cli_study_grid(tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "between 0 and 1" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_a_changed_vehicle_or_model_is_not_reused(tmp_path, monkeypatch):
+    axes = [Axis.parse("restitution=0.2,0.5")]
+    run_grid(axes, out=tmp_path, progress=False)
+    calls = []
+    real = grid.run_case
+    monkeypatch.setattr(grid, "run_case", lambda s: calls.append(s) or real(s))
+    run_grid(axes, out=tmp_path, progress=False)
+    assert calls == []
+    grid.model_fingerprint.cache_clear()
+    monkeypatch.setattr(grid, "model_fingerprint", lambda: "another model")
+    run_grid(axes, out=tmp_path, progress=False)
+    assert len(calls) == 2

@@ -11,8 +11,9 @@ Eq. 14 with A evaluated at the pre-impact values.
 Errata of the printed equations corrected here (DESIGN.md section 3): the restitution row uses
 the full normal velocities of both contact points (b, c, d); the tire integral is
 dt F_pre + dt/2 (F_post - F_pre) (f); the (m_R g h - K_s) phi term of Eq. 6 is integrated (g);
-the tangential impulse opposes the relative sliding and never reverses it (h; Brach's
-critical impulse ratio). Beyond the errata (docs/design.md),
+the tangential impulse opposes the relative sliding (h); in the impulsive limit it follows
+Brach's rule (sticking at the critical impulse ratio, no energy created). Beyond the errata
+(docs/design.md),
 the contact-point velocities of Eqs. 11-12 include the sideways motion of the rolling body
 (the kinematics that goes with the roll moment of Eq. 6, so that e = 1 and mu = 0 conserve
 energy), and the restitution compares the post-impact velocities in the relative heading
@@ -280,6 +281,20 @@ def _newton(x, args):
 
 
 @jit
+def pre_impact_friction_sign(pre_target, pre_pursuer, geometry, target_params, pursuer_params):
+    """Sign s of Pt = s mu Pn against the pre-impact sliding of the target's contact point
+    relative to the pursuer's (Erratum h); 0 when there is no sliding."""
+    lever_1, lever_2 = contact_levers(geometry, target_params, pursuer_params, CONSISTENT)
+    _, sliding = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer),
+                                           geometry, geometry.theta2, lever_1, lever_2)
+    if sliding > 0.0:
+        return -1.0
+    if sliding < 0.0:
+        return 1.0
+    return 0.0
+
+
+@jit
 def _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params):
     """Kinetic energy after minus before the impulse [J]."""
     before = (kinetic_energy(pre_target.vx, pre_target.vy, pre_target.yaw_rate,
@@ -339,16 +354,21 @@ def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, targ
     """Solve the collision model (Eq. 14) by damped Newton iteration; returns an ImpactResult.
 
     Newton starts from the pre-impact states with zero impulse, so its first step is the
-    linear solve with A at the pre-impact values. The tangential impulse (Eq. 12) follows
-    Brach's planar impact model (Brach, Mechanical Impact Dynamics, 1991; used in accident
-    reconstruction): first the critical ratio mu_0 = Pt/Pn at which the contact points stop
-    sliding at separation is solved for; if 0 <= |mu_0| <= mu (and Pn > 0) the contact sticks
-    with Pt = mu_0 Pn, otherwise it slides with |Pt| = mu Pn in the direction of the sticking
-    Pt, against the sliding (Erratum h). Friction thus slows the sliding down to zero but
-    never reverses it. In the impulsive limit the ratio is further limited so that the impact
-    creates no kinetic energy (Brach 1989; ``_limit_to_no_energy_gain``). PAPER_LITERAL keeps
-    the printed Pt = mu Pn. Converged when the largest scaled residual is below
-    NEWTON_TOLERANCE.
+    linear solve with A at the pre-impact values. The tangential impulse (Eq. 12):
+
+    - Delta t > 0 (CONSISTENT): Pt = s mu Pn with s against the pre-impact sliding (Erratum h).
+      Over a window the frames of both cars turn (4 deg in the nominal case), so the sliding
+      at separation is not the Coulomb criterion of an instantaneous impact.
+    - Delta t = 0 (CONSISTENT): Brach's planar impact model (Brach, Mechanical Impact
+      Dynamics, 1991; J. Appl. Mech. 56, 1989), the rigid-body rule of accident
+      reconstruction: the critical ratio mu_0 = Pt/Pn that stops the sliding at separation is
+      solved for; if |mu_0| <= mu (and Pn > 0) the contact sticks, otherwise it slides with
+      |Pt| = mu Pn in the direction of the sticking Pt, and the ratio is further limited so
+      that the impact creates no kinetic energy (``_limit_to_no_energy_gain``). Friction then
+      never reverses the sliding and never creates energy.
+    - PAPER_LITERAL: the printed Pt = mu Pn.
+
+    Converged when the largest scaled residual is below NEWTON_TOLERANCE.
     """
     x = np.zeros(12)
     x[0], x[1], x[2], x[3] = motion_of(pre_target)
@@ -357,6 +377,10 @@ def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, targ
             pursuer_params, options)
     if options.collision_model == PAPER_LITERAL:
         x, iterations, norm = _newton(x, (*base, 1.0, False))
+    elif coefficients.duration > 0.0:
+        sign = pre_impact_friction_sign(pre_target, pre_pursuer, geometry, target_params,
+                                        pursuer_params)
+        x, iterations, norm = _newton(x, (*base, sign, False))
     else:
         x, iterations, norm = _newton(x, (*base, 0.0, True))
         cg = cos(geometry.gamma)
@@ -370,8 +394,7 @@ def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, targ
             iterations += more
         else:
             ratio = abs(tangential) / normal  # sticking: the critical ratio mu_0
-        if coefficients.duration == 0.0 and _energy_change(
-                x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
+        if _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
             x, more, norm = _limit_to_no_energy_gain(x, base, sign, ratio, target_params,
                                                      pursuer_params)
             iterations += more

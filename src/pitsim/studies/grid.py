@@ -2,8 +2,10 @@
 
 Every case is a validated Scenario: the base (defaults, --set) with the grid's values. Finished
 cases are appended, one JSON line each, to ``DIR/cases.jsonl`` as soon as they finish; a rerun
-into the same folder reuses every case whose resolved scenario (all keys, SI values) is already
-there, so an interrupted study resumes where it stopped and a changed --set recomputes.
+into the same folder reuses every case whose identity is already there: the resolved scenario
+(all keys, SI values), both vehicles' values and a fingerprint of the physics code. So an
+interrupted study resumes where it stopped, while a changed --set, vehicle file or model
+recomputes.
 """
 
 from __future__ import annotations
@@ -14,12 +16,14 @@ import json
 import math
 import re
 from dataclasses import dataclass, fields
+from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
+from pitsim.config import ConfigError, Scenario, load_scenario, load_vehicle, parse_assignment
 from pitsim.metrics import Metrics
 from pitsim.simulate import SimulationError, simulate
 from pitsim.units import from_si
@@ -61,9 +65,34 @@ class Axis:
         return cls(key, tuple(values))
 
 
+@lru_cache(maxsize=1)
+def model_fingerprint() -> str:
+    """A hash of the physics code (pitsim/core) and the pitsim version: a finished case is
+    reused only if the model that computed it is the one installed now."""
+    from pitsim import __version__
+
+    digest = hashlib.sha256(__version__.encode())
+    core = resources.files("pitsim") / "core"
+    for name in sorted(p.name for p in core.iterdir() if p.name.endswith(".py")):
+        digest.update(name.encode())
+        digest.update((core / name).read_bytes())
+    return digest.hexdigest()
+
+
+@lru_cache(maxsize=64)
+def _vehicle_record(name_or_path: str) -> str:
+    return json.dumps(load_vehicle(name_or_path).model_dump(mode="json"), sort_keys=True)
+
+
 def _case_key(scenario: Scenario) -> str:
-    text = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    """Identity of a case: the resolved scenario, both vehicles' values and the model code."""
+    text = json.dumps({
+        "scenario": scenario.model_dump(mode="json"),
+        "target": _vehicle_record(scenario.target_vehicle),
+        "pursuer": _vehicle_record(scenario.pursuer_vehicle),
+        "model": model_fingerprint(),
+    }, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def _coordinate(scenario: Scenario, key: str) -> Any:

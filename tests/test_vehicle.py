@@ -10,7 +10,7 @@ from scipy.optimize import root
 
 from pitsim.core.control import ramp_steering
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER, saturated_linear_force, slip_angle
-from pitsim.core.types import GRAVITY, VehicleState
+from pitsim.core.types import GRAVITY, NO_BRAKING, VehicleState
 from pitsim.core.vehicle import (
     _solve_roll_yaw_mass_matrix,
     axle_forces,
@@ -101,7 +101,8 @@ def test_four_dof_steady_turn_is_the_bicycle_turn_with_quasi_static_roll(sedan_p
 
     def f(z):
         d = four_dof_derivatives(VehicleState(0, 0, 0, vx, z[0], z[1], 0.0, z[2]), steer,
-                                 0.0, 0.0, 0.0, 0.0, 0.0, p, 0.8, SLIP_PAPER)
+                                     NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, p,
+                                     0.8, SLIP_PAPER)
         return [d.vy, d.yaw_rate, d.roll_rate]
 
     sol = root(f, [0.0, 0.1, 0.0], tol=1e-12)
@@ -125,7 +126,8 @@ def test_roll_equation_oscillates_at_its_natural_frequency(sedan_params):
     period = 2 * math.pi / omega
 
     def d(y):
-        return np.array(four_dof_derivatives(VehicleState(*y), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        return np.array(four_dof_derivatives(VehicleState(*y), 0.0, NO_BRAKING,
+                                             0.0, 0.0, 0.0, 0.0, 0.0,
                                              p, 1e-9, SLIP_BOUNDED))
     for _ in range(int(round(period / dt))):
         k1 = d(y)

@@ -82,6 +82,12 @@ class Vehicle(_Model):
     rear_overhang: Meters = Field(ge=0, le=5, description="body behind the rear axle")
     max_steering_wheel_angle: quantity("deg", "rad") = Field(
         math.radians(540), gt=0, le=math.radians(3600), description="steering lock at the wheel")
+    track_width: Meters = Field(1.6, gt=0, le=4, description="between left and right wheels")
+    wheel_radius: Meters = Field(0.33, gt=0, le=2, description="tire rolling radius")
+    brake_gain_front: quantity("N*m/bar", "N*m/Pa") = Field(
+        4.4e-4, ge=0, le=1, description="brake torque per wheel per pressure, front")
+    brake_gain_rear: quantity("N*m/bar", "N*m/Pa") = Field(
+        2.0e-4, ge=0, le=1, description="brake torque per wheel per pressure, rear")
 
     @property
     def mass(self) -> float:
@@ -99,7 +105,9 @@ class Vehicle(_Model):
             mass_nonrolling=self.mass_nonrolling, mass_rolling=self.mass_rolling,
             half_width=self.half_width, front_overhang=self.front_overhang,
             rear_overhang=self.rear_overhang,
-            max_steering_wheel_angle=self.max_steering_wheel_angle)
+            max_steering_wheel_angle=self.max_steering_wheel_angle, track_width=self.track_width,
+            wheel_radius=self.wheel_radius, brake_gain_front=self.brake_gain_front,
+            brake_gain_rear=self.brake_gain_rear)
 
     def check_consistency(self, label: str) -> None:
         """Physical consistency beyond single-field ranges (raises ConfigError)."""
@@ -122,7 +130,9 @@ Side = Literal["right", "left"]
 CollisionModel = Literal["consistent", "paper_literal"]
 ImpactTireLaw = Literal["linear_increment", "saturated"]
 SlipModel = Literal["bounded", "paper"]
-SteeringAfterContact = Literal["continue", "hold"]
+SteeringAfterContact = Literal["continue", "hold", "release"]
+OnOff = Literal["off", "on"]
+DriverKind = Literal["none", "skilled", "panic"]
 
 
 class Scenario(_Model):
@@ -156,7 +166,16 @@ class Scenario(_Model):
     slip_model: SlipModel = Field("bounded", description=(
         "tire slip: bounded at large angles and vx <= 0, or the paper's delta - v/u"))
     pursuer_steering_after_contact: SteeringAfterContact = Field("continue", description=(
-        "the pursuer keeps ramping its steering, or holds the angle reached at contact"))
+        "the pursuer keeps ramping its steering, holds the angle reached at contact, or "
+        "releases the wheel back to centre at the same rate"))
+    target_esc: OnOff = Field("off", description="the target's yaw-stability control (ESC)")
+    esc_file: str = Field("default", description=(
+        "ESC parameters: 'default' (pitsim/controllers/esc.toml) or a TOML file"))
+    target_driver: DriverKind = Field("none", description=(
+        "the target's driver after the contact: holds the steering, skilled, or panicking"))
+    driver_file: str = Field("default", description=(
+        "driver parameters: 'default' (pitsim/controllers/drivers.toml) or a TOML file with "
+        "[skilled] and [panic] tables"))
     duration_after_contact: Seconds = Field(3.0, gt=0, le=600, description=(
         "simulated time after the first contact"))
     target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
@@ -394,3 +413,70 @@ def load_impact_case(path: str | Path) -> ImpactCase:
         if isinstance(data.get(car), dict):
             _validate(ImpactCar, data[car], f"{where} [{car}]")
     return _validate(ImpactCase, data, where)
+
+
+
+# --- controllers: ESC and drivers -----------------------------------------------------------
+
+class EscConfig(_Model):
+    """Parameters of the yaw-stability controller (pitsim/controllers/esc.toml)."""
+
+    name: str = "custom"
+    yaw_gain: quantity("N*m*s/rad", "N*m*s") = Field(gt=0, le=1e6, description=(
+        "yaw moment per yaw-rate error beyond the dead-band"))
+    sideslip_gain: quantity("N*m/rad", "N*m") = Field(ge=0, le=1e7, description=(
+        "yaw moment per sideslip beyond the limit"))
+    yaw_deadband: quantity("deg/s", "rad/s") = Field(ge=0, le=1, description="dead-band")
+    sideslip_limit: quantity("deg", "rad") = Field(gt=0, le=1.5, description="sideslip limit")
+    friction_fraction: Ratio = Field(gt=0, le=1.5, description=(
+        "reference yaw rate bounded by this x mu_R g / vx"))
+    max_pressure: quantity("bar", "Pa") = Field(gt=0, le=5e7, description="pressure limit")
+    pressure_rate: quantity("bar/s", "Pa/s") = Field(gt=0, le=1e9, description="rate limit")
+    min_speed: quantity("m/s") = Field(ge=0, le=50, description="no intervention below")
+
+    def params(self):
+        from pitsim.core.types import EscParams
+
+        return EscParams(True, self.yaw_gain, self.sideslip_gain, self.yaw_deadband,
+                         self.sideslip_limit, self.friction_fraction, self.max_pressure,
+                         self.pressure_rate, self.min_speed)
+
+
+class DriverConfig(_Model):
+    """Parameters of one driver model (a table of pitsim/controllers/drivers.toml)."""
+
+    reaction_delay: Seconds = Field(ge=0, le=5, description="reaction delay")
+    preview_time: Seconds = Field(gt=0, le=10, description="preview time")
+    min_preview: Meters = Field(gt=0, le=200, description="shortest preview distance")
+    lateral_gain: Ratio = Field(ge=0, le=20, description="gain on the preview lateral error")
+    heading_gain: Ratio = Field(ge=0, le=20, description="gain on the heading error")
+    max_rate: quantity("deg/s", "rad/s") = Field(gt=0, le=100, description="wheel rate limit")
+    max_angle: quantity("deg", "rad") = Field(gt=0, le=100, description="wheel angle limit")
+
+    def params(self):
+        from pitsim.core.types import DriverParams
+
+        return DriverParams(True, self.reaction_delay, self.preview_time, self.min_preview,
+                            self.lateral_gain, self.heading_gain, self.max_rate,
+                            self.max_angle)
+
+
+def _controller_file(name_or_path: str, preset: str, label: str) -> tuple[dict, str]:
+    if name_or_path == "default":
+        text = (resources.files("pitsim") / "controllers" / preset).read_text()
+        return tomllib.loads(text), f"{label} preset"
+    if Path(name_or_path).is_file():
+        return read_toml(name_or_path), f"{label} file {name_or_path}"
+    raise ConfigError(f"{label} = {name_or_path!r}: neither 'default' nor an existing file")
+
+
+def load_esc(name_or_path: str = "default") -> EscConfig:
+    data, where = _controller_file(name_or_path, "esc.toml", "esc_file")
+    return _validate(EscConfig, data, where)
+
+
+def load_driver(kind: str, name_or_path: str = "default") -> DriverConfig:
+    data, where = _controller_file(name_or_path, "drivers.toml", "driver_file")
+    if kind not in data or not isinstance(data[kind], dict):
+        raise ConfigError(f"{where}: no [{kind}] table (needed for target_driver = '{kind}')")
+    return _validate(DriverConfig, data[kind], f"{where} [{kind}]")

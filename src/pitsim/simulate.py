@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, Vehicle, load_vehicle
+from pitsim.config import ConfigError, Scenario, Vehicle, load_driver, load_esc, load_vehicle
 from pitsim.core import engine
 from pitsim.core.impact import (
     CONSISTENT,
@@ -17,7 +17,7 @@ from pitsim.core.impact import (
     compliant_damping_ratio,
 )
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
-from pitsim.core.types import ImpactCoefficients, ModelOptions
+from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, compute_metrics, index_j, yaw_weight
 
 MAX_CONTACTS = 200
@@ -129,6 +129,7 @@ class Result:
     pursuer: Track
     gap: np.ndarray  # signed gap between the outlines [m] (< 0: overlap)
     contact_force: np.ndarray  # normal contact force on the target [N]
+    brake_pressure: np.ndarray  # (n, 4) target brake pressures FL, FR, RL, RR [Pa]
     j: np.ndarray  # index J of the target (Eq. 15) [m/s]
     contacts: list[Contact]
     metrics: Metrics
@@ -159,6 +160,8 @@ class Result:
         columns["J_m_s"] = self.j[index]
         columns["gap_m"] = self.gap[index]
         columns["contact_force_N"] = self.contact_force[index]
+        for w, wheel in enumerate(("FL", "FR", "RL", "RR")):
+            columns[f"target_brake_{wheel}_Pa"] = self.brake_pressure[index, w]
         return columns
 
 
@@ -179,7 +182,8 @@ def _sample_index(time: np.ndarray, interval: float) -> np.ndarray:
 
 
 def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
-    """The core's named inputs for a validated scenario (ManeuverParams, coefficients, options)."""
+    """The core's named inputs for a validated scenario: (ManeuverParams, ImpactCoefficients,
+    ModelOptions, EscParams, DriverParams)."""
     if scenario.target_impact_offset > target.rear_overhang:
         raise ConfigError(
             f"target_impact_offset = {scenario.target_impact_offset:g} m lies behind the "
@@ -195,7 +199,8 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         target_impact_offset=scenario.target_impact_offset,
         pursuer_impact_offset=scenario.pursuer_impact_offset,
         impact_height=scenario.impact_height, side=1.0 if scenario.side == "right" else -1.0,
-        steering_hold=scenario.pursuer_steering_after_contact == "hold",
+        steering_mode={"continue": engine.STEER_CONTINUE, "hold": engine.STEER_HOLD,
+                       "release": engine.STEER_RELEASE}[scenario.pursuer_steering_after_contact],
         duration_after_contact=scenario.duration_after_contact, time_step=scenario.time_step,
         separation_distance=scenario.separation_distance,
         max_time_to_contact=scenario.max_time_to_contact, max_contacts=MAX_CONTACTS,
@@ -211,7 +216,10 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         else CONSISTENT,
         impact_tire_law=SATURATED if scenario.impact_tire_law == "saturated"
         else LINEAR_INCREMENT)
-    return maneuver, coefficients, options
+    esc = load_esc(scenario.esc_file).params() if scenario.target_esc == "on" else NO_ESC
+    driver = NO_DRIVER if scenario.target_driver == "none" else \
+        load_driver(scenario.target_driver, scenario.driver_file).params()
+    return maneuver, coefficients, options, esc, driver
 
 
 def simulate(scenario: Scenario | None = None) -> Result:
@@ -221,9 +229,9 @@ def simulate(scenario: Scenario | None = None) -> Result:
     scenario = scenario or Scenario()
     target = load_vehicle(scenario.target_vehicle, "target_vehicle")
     pursuer = load_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
-    maneuver, coefficients, options = core_inputs(scenario, target, pursuer)
-    raw = engine.run_maneuver(maneuver, coefficients, target.params(), pursuer.params(),
-                              options)
+    inputs = core_inputs(scenario, target, pursuer)
+    raw = engine.run_maneuver(inputs[0], inputs[1], target.params(), pursuer.params(),
+                              *inputs[2:])
     _check_status(raw, scenario)
     n = raw.n_samples
     time = raw.time[:n].copy()
@@ -236,7 +244,8 @@ def simulate(scenario: Scenario | None = None) -> Result:
     metrics = compute_metrics(time, target_track.heading, target_track.yaw_rate, j, gap,
                               contacts, raw.first_contact_time)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
-                  raw.contact_force[:n].copy(), j, contacts, metrics)
+                  raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
+                  metrics)
 
 
 def _track(states: np.ndarray, steer: np.ndarray) -> Track:

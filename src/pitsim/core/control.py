@@ -1,6 +1,9 @@
-"""Driver inputs: the pursuer's ramp steering (Eq. 1)."""
+"""Control inputs: the pursuer's ramp steering (Eq. 1), the target's driver, and ESC."""
+
+from math import atan2, cos, sin
 
 from pitsim.core._jit import jit
+from pitsim.core.types import GRAVITY
 
 
 @jit
@@ -20,3 +23,102 @@ def ramp_steering(time, steer_start, steering_wheel_rate, steering_ratio, max_st
     elif wheel < -max_steering_wheel_angle:
         wheel = -max_steering_wheel_angle
     return wheel / steering_ratio
+
+
+@jit
+def reference_yaw_rate(vx, steer, params, friction_fraction, road_friction):
+    """The yaw rate the driver asks for [rad/s]: the steady state of the linear bicycle model,
+    vx delta / (L + K vx^2) with K = M (b/C_f - a/C_r) / L, bounded by
+    friction_fraction mu_R g / vx (what the road can give; van Zanten, SAE 2000-01-1633;
+    Rajamani, Vehicle Dynamics and Control, 2012, section 8.5)."""
+    mass = params.mass_rolling + params.mass_nonrolling
+    wheelbase = params.a + params.b
+    k = mass * (params.b / params.cornering_front - params.a / params.cornering_rear) / wheelbase
+    desired = vx * steer / (wheelbase + k * vx * vx)
+    bound = friction_fraction * road_friction * GRAVITY / max(abs(vx), 1e-3)
+    return max(-bound, min(bound, desired))
+
+
+@jit
+def esc_yaw_moment(vx, vy, yaw_rate, steer, params, esc, road_friction):
+    """Corrective yaw moment [N m] demanded by the ESC.
+
+    -K_r (r - r_ref) beyond a dead-band on the yaw-rate error, plus K_beta (beta - beta_lim)
+    beyond the sideslip limit (it turns the nose back towards the velocity); zero below
+    ``min_speed`` or when disabled. beta = atan2(vy, vx).
+    """
+    if not esc.enabled or vx < esc.min_speed:
+        return 0.0
+    error = yaw_rate - reference_yaw_rate(vx, steer, params, esc.friction_fraction,
+                                          road_friction)
+    moment = 0.0
+    if error > esc.yaw_deadband:
+        moment -= esc.yaw_gain * (error - esc.yaw_deadband)
+    elif error < -esc.yaw_deadband:
+        moment -= esc.yaw_gain * (error + esc.yaw_deadband)
+    beta = atan2(vy, vx)
+    if beta > esc.sideslip_limit:
+        moment += esc.sideslip_gain * (beta - esc.sideslip_limit)
+    elif beta < -esc.sideslip_limit:
+        moment += esc.sideslip_gain * (beta + esc.sideslip_limit)
+    return moment
+
+
+@jit
+def esc_pressure_command(moment, yaw_rate, params, esc):
+    """Brake pressures (FL, FR, RL, RR) [Pa] that produce a yaw moment [N m] on one wheel.
+
+    A moment against the present yaw rate (oversteer) brakes the outer front wheel, one along
+    it (understeer) the inner rear wheel; the braked side is the one whose brake force turns
+    the car the demanded way (left wheels for a counter-clockwise moment). Pressure =
+    |M| r_w / (gain T/2), at most max_pressure.
+    """
+    if moment == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    oversteer = moment * yaw_rate < 0.0
+    left = moment > 0.0
+    gain = params.brake_gain_front if oversteer else params.brake_gain_rear
+    if gain <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    pressure = min(esc.max_pressure,
+                   abs(moment) * params.wheel_radius / (gain * 0.5 * params.track_width))
+    if oversteer:
+        return (pressure, 0.0, 0.0, 0.0) if left else (0.0, pressure, 0.0, 0.0)
+    return (0.0, 0.0, pressure, 0.0) if left else (0.0, 0.0, 0.0, pressure)
+
+
+@jit
+def rate_limited(previous, command, rate, dt):
+    """previous moved towards command by at most rate * dt."""
+    step = rate * dt
+    if command > previous + step:
+        return previous + step
+    if command < previous - step:
+        return previous - step
+    return command
+
+
+@jit
+def driver_steering(delayed, lane_y, lane_heading, previous_steer, params, driver, dt):
+    """Road-wheel angle [rad] of a path-following driver with preview (after MacAdam, IEEE
+    SMC-11, 1981; Sharp, Casanova & Symonds, Vehicle Syst. Dyn. 33, 2000).
+
+    From the delayed state (what the driver perceived ``reaction_delay`` ago), the preview point
+    L_p = max(speed T_p, L_min) ahead along the heading; steer
+    delta = K_y (lane_y - Y_preview) / L_p + K_psi (lane_heading - psi), limited in
+    steering-wheel angle and rate (``driver.max_angle``, ``driver.max_rate``).
+    """
+    if not driver.active:
+        return previous_steer
+    speed = (delayed.vx * delayed.vx + delayed.vy * delayed.vy) ** 0.5
+    preview = max(speed * driver.preview_time, driver.min_preview)
+    heading_error = lane_heading - delayed.heading
+    heading_error = atan2(sin(heading_error), cos(heading_error))
+    lateral_error = lane_y - (delayed.Y + preview * sin(delayed.heading))
+    wheel = params.steering_ratio * (driver.lateral_gain * lateral_error / preview
+                                     + driver.heading_gain * heading_error)
+    wheel = max(-driver.max_angle, min(driver.max_angle, wheel))
+    wheel = rate_limited(previous_steer * params.steering_ratio, wheel, driver.max_rate, dt)
+    return wheel / params.steering_ratio
+
+

@@ -33,7 +33,13 @@ from pitsim.core.contact import (
     point_velocity_global,
     to_body_frame,
 )
-from pitsim.core.control import ramp_steering
+from pitsim.core.control import (
+    driver_steering,
+    esc_pressure_command,
+    esc_yaw_moment,
+    ramp_steering,
+    rate_limited,
+)
 from pitsim.core.impact import (
     compliant_contact_force,
     compliant_contact_gains,
@@ -41,13 +47,17 @@ from pitsim.core.impact import (
     planar_effective_mass,
     solve_impact,
 )
-from pitsim.core.types import ContactGeometry, VehicleState
+from pitsim.core.types import NO_BRAKING, ContactGeometry, VehicleState
 from pitsim.core.vehicle import (
     bicycle_derivatives,
     four_dof_derivatives,
     pose_rates,
     quasi_static_roll,
 )
+
+STEER_CONTINUE = 0  # the ramp of Eq. 1 goes on (to the steering lock)
+STEER_HOLD = 1  # the angle reached at the first contact is held
+STEER_RELEASE = 2  # the steering wheel returns to centre at the same rate
 
 STATUS_OK = 0
 STATUS_NO_CONTACT = 1  # the pursuer never reached the target
@@ -117,7 +127,7 @@ class ManeuverParams(NamedTuple):
     pursuer_impact_offset: float  # first contact ahead of the pursuer's front axle [m]
     impact_height: float  # contact height above each car's CG [m]
     side: float  # +1: target's right rear struck, -1: mirrored (left rear)
-    steering_hold: bool  # True: the pursuer freezes its steering at the first contact
+    steering_mode: int  # the pursuer after the first contact: STEER_CONTINUE, _HOLD, _RELEASE
     duration_after_contact: float  # [s]
     time_step: float  # RK4 step [s]
     separation_distance: float  # gap that ends a contact episode [m]
@@ -142,6 +152,7 @@ class RunOutput(NamedTuple):
     pursuer_steer: np.ndarray  # (n,)
     gap: np.ndarray  # (n,) signed outline gap [m]
     contact_force: np.ndarray  # (n,) normal contact force on the target [N]
+    brake_pressure: np.ndarray  # (n, 4) the target's brake pressures FL, FR, RL, RR [Pa]
     contacts: np.ndarray  # (max_contacts, len(CONTACT_FIELDS))
 
 
@@ -161,11 +172,21 @@ def _unpack(y):
 
 
 @jit
-def _pursuer_steer(time, scenario, pursuer_params, hold_time):
-    """Road-wheel angle of the pursuer (Eq. 1), frozen after hold_time."""
-    t = min(time, hold_time)
-    return ramp_steering(t, scenario.steer_start, scenario.side * scenario.steering_rate,
-                         pursuer_params.steering_ratio, pursuer_params.max_steering_wheel_angle)
+def _pursuer_steer(time, scenario, pursuer_params, contact_time):
+    """Road-wheel angle of the pursuer: the ramp of Eq. 1, then held or released after the
+    first contact (contact_time = inf before it is known)."""
+    rate = scenario.side * scenario.steering_rate
+    ratio = pursuer_params.steering_ratio
+    lock = pursuer_params.max_steering_wheel_angle
+    if scenario.steering_mode == STEER_HOLD:
+        return ramp_steering(min(time, contact_time), scenario.steer_start, rate, ratio, lock)
+    if scenario.steering_mode == STEER_RELEASE and time > contact_time:
+        reached = ramp_steering(contact_time, scenario.steer_start, rate, ratio, lock)
+        back = scenario.steering_rate * (time - contact_time) / ratio
+        if reached > 0.0:
+            return max(0.0, reached - back)
+        return min(0.0, reached + back)
+    return ramp_steering(time, scenario.steer_start, rate, ratio, lock)
 
 
 @jit
@@ -223,7 +244,7 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 
 @jit
 def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pursuer_params,
-                      options, hold_time):
+                      options, hold_time, target_steer, pressures):
     target, pursuer = _unpack(y)
     steer = _pursuer_steer(time, scenario, pursuer_params, hold_time)
     fx, fy, fn, px, py, _, _, _, _ = _compliant_force(y, crush, scenario, coefficients,
@@ -240,25 +261,30 @@ def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pur
         f2x = -(c2 * fx + s2 * fy)
         f2y = -(-s2 * fx + c2 * fy)
         x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
-    d1 = four_dof_derivatives(target, 0.0, f1x, f1y, x1, y1, scenario.impact_height,
+    d1 = four_dof_derivatives(target, target_steer, pressures, f1x, f1y, x1, y1,
+                              scenario.impact_height,
                               target_params, options.road_friction, options.slip_model)
-    d2 = four_dof_derivatives(pursuer, steer, f2x, f2y, x2, y2, scenario.impact_height,
+    d2 = four_dof_derivatives(pursuer, steer, NO_BRAKING, f2x, f2y, x2, y2,
+                              scenario.impact_height,
                               pursuer_params, options.road_friction, options.slip_model)
     return _pack(d1, d2)
 
 
 @jit
 def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_params, options,
-              hold_time):
-    """One classical RK4 step of both cars' 4-DOF models with the compliant contact."""
+              hold_time, target_steer, pressures):
+    """One classical RK4 step of both cars' 4-DOF models with the compliant contact; the
+    target's steering and brake pressures are held over the step (discrete controllers)."""
     k1 = _pair_derivatives(y, time, crush, scenario, coefficients, target_params,
-                           pursuer_params, options, hold_time)
+                           pursuer_params, options, hold_time, target_steer, pressures)
     k2 = _pair_derivatives(y + 0.5 * h * k1, time + 0.5 * h, crush, scenario, coefficients,
-                           target_params, pursuer_params, options, hold_time)
+                           target_params, pursuer_params, options, hold_time, target_steer,
+                           pressures)
     k3 = _pair_derivatives(y + 0.5 * h * k2, time + 0.5 * h, crush, scenario, coefficients,
-                           target_params, pursuer_params, options, hold_time)
+                           target_params, pursuer_params, options, hold_time, target_steer,
+                           pressures)
     k4 = _pair_derivatives(y + h * k3, time + h, crush, scenario, coefficients, target_params,
-                           pursuer_params, options, hold_time)
+                           pursuer_params, options, hold_time, target_steer, pressures)
     return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
@@ -305,8 +331,10 @@ def _window_end_state(state, vx, vy, yaw_rate, roll_rate, duration):
 
 
 @jit
-def _record(out, k, time, y, steer_target, steer_pursuer, gap, force):
+def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures):
     out.time[k] = time
+    for i in range(4):
+        out.brake_pressure[k, i] = pressures[i]
     for i in range(8):
         out.target[k, i] = y[i]
         out.pursuer[k, i] = y[8 + i]
@@ -382,8 +410,11 @@ def _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
 
 
 @jit
-def run_maneuver(scenario, coefficients, target_params, pursuer_params, options):
-    """Simulate one PIT maneuver; returns a RunOutput (see the module docstring)."""
+def run_maneuver(scenario, coefficients, target_params, pursuer_params, options, esc, driver):
+    """Simulate one PIT maneuver; returns a RunOutput (see the module docstring).
+
+    esc: EscParams of the target; driver: DriverParams of the target after the contact.
+    """
     dt = scenario.time_step
     side = scenario.side
     speed = scenario.speed
@@ -392,7 +423,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
     contacts = np.zeros((scenario.max_contacts, len(CONTACT_FIELDS)))
     out = RunOutput(STATUS_OK, 0, 0, np.nan, np.zeros(n_max), np.zeros((n_max, 8)),
                     np.zeros((n_max, 8)), np.zeros(n_max), np.zeros(n_max), np.zeros(n_max),
-                    np.zeros(n_max), contacts)
+                    np.zeros(n_max), np.zeros((n_max, 4)), contacts)
 
     # --- 1. pre-impact: the pursuer on the bicycle model, the target straight ------------
     start_y = -side * (target_params.half_width + scenario.lateral_clearance
@@ -415,9 +446,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
     pursuer_point_X = z[0] + cos(psi) * pursuer_point_x - sin(psi) * pursuer_point_y
     shift = speed * t_first + target_point_x - pursuer_point_X
 
-    hold_time = inf
-    if scenario.steering_hold:
-        hold_time = t_first
+    hold_time = t_first
     y = np.zeros(16)
     for i in range(n_pre):
         zi = pre_z[i]
@@ -429,7 +458,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
         y = _pack(VehicleState(speed * ti, 0.0, 0.0, speed, 0.0, 0.0, 0.0, 0.0),
                   VehicleState(zi[0] + shift, zi[1], zi[2], speed, zi[3], zi[4], 0.0, roll))
         gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
-        _record(out, i, ti, y, 0.0, steer, gap, 0.0)
+        _record(out, i, ti, y, 0.0, steer, gap, 0.0, NO_BRAKING)
     k = n_pre - 1
     t = t_first
 
@@ -468,13 +497,14 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
         k += 1
         _record(out, k, t + j * dt, yj, 0.0,
                 _pursuer_steer(t + j * dt, scenario, pursuer_params, hold_time), gap,
-                half_sine_force(normal_impulse, duration, j * dt))
+                half_sine_force(normal_impulse, duration, j * dt), NO_BRAKING)
         j += 1
     t = t + duration
     y = y_post
     gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
     k += 1
-    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, 0.0)
+    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, 0.0,
+            NO_BRAKING)
     crush = max(0.0, -gap)
 
     # --- 3. post-impact: 4-DOF models with compliant successive contacts -----------------
@@ -491,10 +521,27 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
     start_y = y.copy()
     peak_geometry = geometry
     peak_headings = (0.0, 0.0)
+    target_steer = 0.0
+    pressures = NO_BRAKING
     while t < t_end - 1e-12 and k < n_max - 2:
         h = min(dt, t_end - t)
+        # the target's driver and ESC: discrete controllers, held over the step
+        j = max(0, np.searchsorted(out.time[: k + 1], t - driver.reaction_delay) - 1)
+        delayed = VehicleState(out.target[j, 0], out.target[j, 1], out.target[j, 2],
+                               out.target[j, 3], out.target[j, 4], out.target[j, 5],
+                               out.target[j, 6], out.target[j, 7])
+        target_steer = driver_steering(delayed, 0.0, 0.0, target_steer, target_params, driver,
+                                       h)
+        target, _ = _unpack(y)
+        moment = esc_yaw_moment(target.vx, target.vy, target.yaw_rate, target_steer,
+                                target_params, esc, options.road_friction)
+        command = esc_pressure_command(moment, target.yaw_rate, target_params, esc)
+        pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, h),
+                     rate_limited(pressures[1], command[1], esc.pressure_rate, h),
+                     rate_limited(pressures[2], command[2], esc.pressure_rate, h),
+                     rate_limited(pressures[3], command[3], esc.pressure_rate, h))
         y = _pair_rk4(y, t, h, crush, scenario, coefficients, target_params, pursuer_params,
-                      options, hold_time)
+                      options, hold_time, target_steer, pressures)
         t = t + h
         for i in range(16):
             if not isfinite(y[i]):
@@ -502,8 +549,8 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
         fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
             y, crush, scenario, coefficients, target_params, pursuer_params)
         k += 1
-        _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap,
-                fn)
+        _record(out, k, t, y, target_steer,
+                _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, fn, pressures)
         if gap + crush > scenario.separation_distance:
             separated = True
         if fn > 0.0 and not active:
@@ -541,7 +588,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options)
 def _finish(out, status, n_samples, n_contacts, first_contact_time):
     return RunOutput(status, n_samples, n_contacts, first_contact_time, out.time, out.target,
                      out.pursuer, out.target_steer, out.pursuer_steer, out.gap,
-                     out.contact_force, out.contacts)
+                     out.contact_force, out.brake_pressure, out.contacts)
 
 
 @jit

@@ -26,6 +26,10 @@ class VehicleParams(NamedTuple):
     front_overhang: float  # body ahead of the front axle [m]
     rear_overhang: float  # body behind the rear axle [m]
     max_steering_wheel_angle: float  # steering lock at the steering wheel [rad]
+    track_width: float  # distance between the left and right wheels [m]
+    wheel_radius: float  # rolling radius [m]
+    brake_gain_front: float  # brake torque per wheel per pressure, front [N m/Pa]
+    brake_gain_rear: float  # brake torque per wheel per pressure, rear [N m/Pa]
 
 
 class VehicleState(NamedTuple):
@@ -39,6 +43,10 @@ class VehicleState(NamedTuple):
     yaw_rate: float  # omega_z [rad/s]
     roll_rate: float  # omega_x [rad/s]
     roll_angle: float  # phi, positive = right side down [rad]
+
+
+NO_BRAKING = (0.0, 0.0, 0.0, 0.0)  # brake pressures [Pa]: front-left, front-right, rear-left,
+# rear-right (the order of every per-wheel tuple)
 
 
 class ContactGeometry(NamedTuple):
@@ -74,3 +82,34 @@ class ModelOptions(NamedTuple):
 def total_mass(params: VehicleParams) -> float:
     """M = m_R + m_NR [kg]."""
     return params.mass_rolling + params.mass_nonrolling
+
+
+class EscParams(NamedTuple):
+    """Yaw-stability controller (ESC) of the target (pitsim/esc/*.toml gives the values)."""
+
+    enabled: bool
+    yaw_gain: float  # yaw moment per yaw-rate error beyond the dead-band [N m s/rad]
+    sideslip_gain: float  # yaw moment per sideslip beyond the limit [N m/rad]
+    yaw_deadband: float  # [rad/s]
+    sideslip_limit: float  # [rad]
+    friction_fraction: float  # reference yaw rate bounded by this x mu_R g / vx [-]
+    max_pressure: float  # [Pa]
+    pressure_rate: float  # build-up and release rate [Pa/s]
+    min_speed: float  # no intervention below [m/s]
+
+
+class DriverParams(NamedTuple):
+    """The target's driver after the contact (pitsim/drivers.toml gives the values)."""
+
+    active: bool  # False: the steering is held where it is
+    reaction_delay: float  # the driver acts on what the car did this long ago [s]
+    preview_time: float  # preview distance = speed x preview_time ... [s]
+    min_preview: float  # ... but at least this [m]
+    lateral_gain: float  # road-wheel angle per lateral error / preview distance [-]
+    heading_gain: float  # road-wheel angle per heading error [-]
+    max_rate: float  # steering-wheel rate limit [rad/s]
+    max_angle: float  # steering-wheel angle limit [rad]
+
+
+NO_ESC = EscParams(False, 0.0, 0.0, 0.0, 0.0, 0.85, 0.0, 0.0, 5.0)
+NO_DRIVER = DriverParams(False, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, 0.0)

@@ -7,6 +7,8 @@ measured downwards, so here it reads -(h + z_A) F_y (zero for a force at the rol
 
 from math import cos, sin
 
+import numpy as np
+
 from pitsim.core._jit import jit
 from pitsim.core.tires import axle_force_limits, saturated_linear_force, slip_angle
 from pitsim.core.types import GRAVITY, VehicleState
@@ -26,6 +28,76 @@ def axle_forces(vx, vy, yaw_rate, steer, params, road_friction, slip_model):
         saturated_linear_force(alpha_front, params.cornering_front, limit_front),
         saturated_linear_force(alpha_rear, params.cornering_rear, limit_rear),
     )
+
+
+@jit
+def wheel_loads(mass, a, b, cg_height, track_width, longitudinal_acceleration,
+                lateral_acceleration):
+    """Normal loads of the four wheels [N] (FL, FR, RL, RR): static axle loads split evenly,
+    plus longitudinal transfer M a_x h_CG / L to the front when braking and lateral transfer
+    M a_y h_CG / T to the outer wheels, shared between the axles as their static loads.
+
+    mass [kg]; a, b, cg_height, track_width [m]; accelerations [m/s^2], body frame. Loads
+    are floored at zero (a lifted wheel).
+    """
+    wheelbase = a + b
+    front = mass * GRAVITY * b / wheelbase - mass * longitudinal_acceleration * cg_height \
+        / wheelbase
+    rear = mass * GRAVITY * a / wheelbase + mass * longitudinal_acceleration * cg_height \
+        / wheelbase
+    lateral = mass * lateral_acceleration * cg_height / track_width
+    shift_front = lateral * b / wheelbase
+    shift_rear = lateral * a / wheelbase
+    # turning left (a_y > 0) loads the right wheels
+    return (max(0.0, 0.5 * front - 0.5 * shift_front), max(0.0, 0.5 * front + 0.5 * shift_front),
+            max(0.0, 0.5 * rear - 0.5 * shift_rear), max(0.0, 0.5 * rear + 0.5 * shift_rear))
+
+
+@jit
+def brake_forces(vx, yaw_rate, pressures, loads, params, road_friction):
+    """Longitudinal brake forces of the four wheels [N] (FL, FR, RL, RR), body x.
+
+    Torque = gain x pressure [Pa]; force = torque / wheel radius, against the wheel's
+    longitudinal velocity vx - r y_i (smoothed by tanh over 0.3 m/s so that a car at rest is
+    not pushed), and at most mu_R F_z (a locked wheel slides).
+    """
+    half = 0.5 * params.track_width
+    forces = np.zeros(4)
+    for i in range(4):
+        gain = params.brake_gain_front if i < 2 else params.brake_gain_rear
+        y = half if i % 2 == 0 else -half
+        wheel_speed = vx - yaw_rate * y
+        force = gain * pressures[i] / params.wheel_radius
+        force = min(force, road_friction * loads[i])
+        forces[i] = -force * np.tanh(wheel_speed / 0.3)
+    return forces
+
+
+@jit
+def combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, params, road_friction):
+    """Lateral axle forces [N] under braking: the saturated linear law of Eq. 4 per wheel,
+    within a friction ellipse shared with the brake force.
+
+    Wheel i of an axle has the cornering stiffness C_axle F_z,i / F_z,axle (load-proportional)
+    and the lateral limit sqrt((mu_R F_z,i)^2 - F_x,i^2) (the friction ellipse, e.g.
+    Pacejka, Tire and Vehicle Dynamics, 2012, section 4.3.2). Without brake force the two
+    wheels saturate at the same slip, and their sum is exactly the axle law of Eq. 4 with the
+    axle's load, whatever the lateral load transfer.
+    """
+    total = np.zeros(2)
+    for axle in range(2):
+        alpha = alpha_front if axle == 0 else alpha_rear
+        stiffness = params.cornering_front if axle == 0 else params.cornering_rear
+        axle_load = loads[2 * axle] + loads[2 * axle + 1]
+        if axle_load <= 0.0:
+            continue
+        for side in range(2):
+            i = 2 * axle + side
+            limit2 = (road_friction * loads[i]) ** 2 - brake[i] ** 2
+            limit = np.sqrt(limit2) if limit2 > 0.0 else 0.0
+            total[axle] += saturated_linear_force(alpha, stiffness * loads[i] / axle_load,
+                                                  limit)
+    return total[0], total[1]
 
 
 @jit
@@ -71,20 +143,24 @@ def pose_rates(heading, vx, vy, yaw_rate):
 
 @jit
 def four_dof_derivatives(
-    state, steer, force_x, force_y, point_x, point_y, point_z, params, road_friction, slip_model
+    state, steer, pressures, force_x, force_y, point_x, point_y, point_z, params, road_friction,
+    slip_model
 ):
-    """Time derivative of a VehicleState under the 4-DOF model (Eqs. 3-6).
+    """Time derivative of a VehicleState under the 4-DOF model (Eqs. 3-6), with braking.
 
-    state: VehicleState; steer [rad]: front road-wheel angle; force_x, force_y [N]: external
-    (impact) force in the body frame at (point_x, point_y, point_z) [m] from the CG, z up.
+    state: VehicleState; steer [rad]: front road-wheel angle; pressures: brake pressures
+    (FL, FR, RL, RR) [Pa]; force_x, force_y [N]: external (impact) force in the body frame at
+    (point_x, point_y, point_z) [m] from the CG, z up.
 
-      M (dvx - vy r)                 = F_x                                     (3)
-      M (dvy + vx r) - m_R h dp      = F_y + F_yf + F_yr                       (4)
-      I_zz dr + I_xz dp              = x_A F_y - y_A F_x + a F_yf - b F_yr      (5)
+      M (dvx - vy r)                 = F_x + sum F_xi                                     (3)
+      M (dvy + vx r) - m_R h dp      = F_y + F_yf + F_yr                                  (4)
+      I_zz dr + I_xz dp              = x_A F_y - y_A F_x + a F_yf - b F_yr - sum y_i F_xi  (5)
       I_xxs dp + I_xz dr - m_R h (dvy + vx r) = -(h + z_A) F_y + (m_R g h - K_s) phi - D_s p (6)
 
-    with r the yaw rate and p the roll rate. The coupled (vy, r, p) equations share one
-    symmetric mass matrix, solved here in closed form.
+    with r the yaw rate and p the roll rate. Without braking the axle forces are the paper's
+    saturated law (``axle_forces``); with braking, the per-wheel combined-slip law
+    (``combined_slip_axle_forces``) on the wheel loads with load transfer. The coupled
+    (vy, r, p) equations share one symmetric mass matrix, solved here in closed form.
     """
     p = params
     mass = p.mass_rolling + p.mass_nonrolling
@@ -93,10 +169,26 @@ def four_dof_derivatives(
     vy = state.vy
     r = state.yaw_rate
     front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
+    brake_x = 0.0
+    brake_moment = 0.0
+    if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0:
+        static = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, 0.0)
+        brake = brake_forces(vx, r, pressures, static, p, road_friction)
+        brake_x = brake[0] + brake[1] + brake[2] + brake[3]
+        loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, brake_x / mass,
+                            (front + rear) / mass)
+        brake = brake_forces(vx, r, pressures, loads, p, road_friction)
+        brake_x = brake[0] + brake[1] + brake[2] + brake[3]
+        half = 0.5 * p.track_width
+        brake_moment = -half * (brake[0] - brake[1] + brake[2] - brake[3])
+        alpha_front = slip_angle(vx, vy + p.a * r, steer, slip_model)
+        alpha_rear = slip_angle(vx, vy - p.b * r, 0.0, slip_model)
+        front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, p,
+                                                road_friction)
 
-    dvx = vy * r + force_x / mass
+    dvx = vy * r + (force_x + brake_x) / mass
     rhs_y = force_y + front + rear - mass * vx * r
-    rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear
+    rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear + brake_moment
     rhs_x = (
         -(p.roll_arm + point_z) * force_y
         + (mrh * GRAVITY - p.roll_stiffness) * state.roll_angle

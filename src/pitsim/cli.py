@@ -230,6 +230,30 @@ def figures(
         console.print(made["tables"].read_text(), markup=False, highlight=False)
 
 
+@app.command()
+def esc(
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-esc"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """The ESC study of Figs. 10-13: a mild and a severe PIT at 50 mph, target ESC on and
+    off, skilled driver. Writes the figures and esc_summary.json."""
+    from pitsim.studies.esc import esc_study
+
+    made = esc_study(out)
+    if quiet:
+        return
+    table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
+    for column in ("case", "spins out", "heading change [deg]", "peak yaw rate [deg/s]",
+                   "peak sideslip [deg]"):
+        table.add_column(column)
+    for name, case in made["summary"].items():
+        table.add_row(name, "yes" if case["spin_out"] else "no",
+                      f"{case['heading_change_end_deg']:.0f}",
+                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}")
+    console.print(table)
+    console.print(f"wrote Figs. 10-13 and esc_summary.json into {out}/")
+
+
 def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
     try:

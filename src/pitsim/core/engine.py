@@ -617,3 +617,76 @@ def _close_compliant(contacts, k, start_time, episode, geometry, closing, impuls
                    -(c2 * impulse_X + s2 * impulse_Y), -(-s2 * impulse_X + c2 * impulse_Y),
                    target_pre, target_post, pursuer_pre, pursuer_post, 0, 0.0, duration,
                    MODEL_COMPLIANT, peak)
+
+
+class OpenLoopOutput(NamedTuple):
+    """One car driven by a steering-wheel table (no second car), e.g. FMVSS 126."""
+
+    time: np.ndarray  # (n,) [s]
+    state: np.ndarray  # (n, 8) VehicleState rows
+    steer: np.ndarray  # (n,) road-wheel angle [rad]
+    brake_pressure: np.ndarray  # (n, 4) [Pa]
+
+
+@jit
+def run_open_loop(initial, steering_time, steering_wheel_angle, duration, time_step, params,
+                  options, esc):
+    """Integrate one car's 4-DOF model (Eqs. 3-6 with braking) under a steering-wheel angle
+    table [s], [rad] (linear between points) and its ESC, by RK4 with the controller held
+    over each step. initial: VehicleState."""
+    n = int(duration / time_step) + 1
+    time = np.zeros(n)
+    states = np.zeros((n, 8))
+    steer = np.zeros(n)
+    brake = np.zeros((n, 4))
+    y = np.empty(8)
+    for i in range(8):
+        y[i] = initial[i]
+    pressures = NO_BRAKING
+    for k in range(n):
+        t = k * time_step
+        delta = np.interp(t, steering_time, steering_wheel_angle) / params.steering_ratio
+        state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
+        moment = esc_yaw_moment(state.vx, state.vy, state.yaw_rate, delta, params, esc,
+                                options.road_friction)
+        command = esc_pressure_command(moment, state.yaw_rate, params, esc)
+        pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, time_step),
+                     rate_limited(pressures[1], command[1], esc.pressure_rate, time_step),
+                     rate_limited(pressures[2], command[2], esc.pressure_rate, time_step),
+                     rate_limited(pressures[3], command[3], esc.pressure_rate, time_step))
+        time[k] = t
+        steer[k] = delta
+        for i in range(8):
+            states[k, i] = y[i]
+        for i in range(4):
+            brake[k, i] = pressures[i]
+        if k == n - 1:
+            break
+        y = _single_rk4(y, t, time_step, steering_time, steering_wheel_angle, params, options,
+                        pressures)
+    return OpenLoopOutput(time, states, steer, brake)
+
+
+@jit
+def _single_derivatives(y, t, steering_time, steering_wheel_angle, params, options, pressures):
+    delta = np.interp(t, steering_time, steering_wheel_angle) / params.steering_ratio
+    state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
+    d = four_dof_derivatives(state, delta, pressures, 0.0, 0.0, 0.0, 0.0, 0.0, params,
+                             options.road_friction, options.slip_model)
+    out = np.empty(8)
+    for i in range(8):
+        out[i] = d[i]
+    return out
+
+
+@jit
+def _single_rk4(y, t, h, steering_time, steering_wheel_angle, params, options, pressures):
+    k1 = _single_derivatives(y, t, steering_time, steering_wheel_angle, params, options,
+                             pressures)
+    k2 = _single_derivatives(y + 0.5 * h * k1, t + 0.5 * h, steering_time,
+                             steering_wheel_angle, params, options, pressures)
+    k3 = _single_derivatives(y + 0.5 * h * k2, t + 0.5 * h, steering_time,
+                             steering_wheel_angle, params, options, pressures)
+    k4 = _single_derivatives(y + h * k3, t + h, steering_time, steering_wheel_angle, params,
+                             options, pressures)
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)

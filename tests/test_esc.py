@@ -146,3 +146,18 @@ def test_esc_study_reproduces_the_papers_outcomes(tmp_path):
     for n, name in ((10, "mild_trajectories"), (11, "mild_responses"),
                     (12, "severe_trajectories"), (13, "severe_responses")):
         assert (tmp_path / f"fig{n}_{name}.png").stat().st_size > 10000
+
+
+def test_panic_driver_is_late_and_overlarge():
+    kw = dict(duration_after_contact=2.0)
+    skilled = simulate(Scenario(target_driver="skilled", **kw))
+    panic = simulate(Scenario(target_driver="panic", **kw))
+    t_c = skilled.metrics.first_contact_time_s
+
+    def onset(r):
+        return r.time[np.argmax(np.abs(r.target.steer) > 1e-6)] - t_c
+
+    assert onset(panic) > onset(skilled) + 0.3  # [s] reaction 0.6 s against 0.25 s
+    ratio = skilled.target_vehicle.steering_ratio
+    assert np.max(np.abs(panic.target.steer)) * ratio > math.radians(400)  # past 360 deg
+    assert np.max(np.abs(skilled.target.steer)) * ratio <= math.radians(360) + 1e-9

@@ -14,26 +14,34 @@ from pitsim.core.contact import (
     outline_corners,
 )
 
+INF = math.inf
+
+
+def test_far_outlines_give_a_lower_bound_of_the_gap():
+    exact, *_ = outline_contact(box(0, 0, 0), box(10.0, -6.0, 0.4), INF)
+    bound, *_ = outline_contact(box(0, 0, 0), box(10.0, -6.0, 0.4), 0.5)
+    assert 0.5 < bound <= exact
+
 
 def box(X, Y, heading, front=2.0, rear=2.0, half_width=1.0):
     return outline_corners(X, Y, heading, front, rear, half_width)
 
 
 def test_separated_side_by_side():
-    gap, px, py, nx, ny = outline_contact(box(0, 0, 0), box(0.5, -2.3, 0))
+    gap, px, py, nx, ny = outline_contact(box(0, 0, 0), box(0.5, -2.3, 0), INF)
     assert gap == pytest.approx(0.3)
     assert (nx, ny) == pytest.approx((0.0, 1.0))  # pursuer -> target
     assert py == pytest.approx(-1.15)  # midway between the two faces
 
 
 def test_overlap_is_minus_the_penetration_depth():
-    gap, _, _, nx, ny = outline_contact(box(0, 0, 0), box(0.5, -1.9, 0))
+    gap, _, _, nx, ny = outline_contact(box(0, 0, 0), box(0.5, -1.9, 0), INF)
     assert gap == pytest.approx(-0.1)
     assert (nx, ny) == pytest.approx((0.0, 1.0))
 
 
 def test_corner_to_corner_distance():
-    gap, *_ = outline_contact(box(0, 0, 0), box(4.3, -2.4, 0))
+    gap, *_ = outline_contact(box(0, 0, 0), box(4.3, -2.4, 0), INF)
     assert gap == pytest.approx(math.hypot(0.3, 0.4))
 
 
@@ -41,13 +49,13 @@ def test_corner_to_corner_distance():
        st.floats(-math.pi, math.pi))
 def test_gap_is_symmetric_and_the_normal_a_unit_vector(X, Y, h1, h2):
     a, b = box(0, 0, h1), box(X, Y, h2)
-    gap_ab, _, _, nx, ny = outline_contact(a, b)
-    gap_ba, *_ = outline_contact(b, a)
+    gap_ab, _, _, nx, ny = outline_contact(a, b, INF)
+    gap_ba, *_ = outline_contact(b, a, INF)
     assert gap_ab == pytest.approx(gap_ba, abs=1e-12)
     assert math.hypot(nx, ny) == pytest.approx(1.0)
     if gap_ab < -1e-6:  # overlapping: moving b out along -n by the depth separates them
         moved = box(X - (-gap_ab + 1e-6) * nx, Y - (-gap_ab + 1e-6) * ny, h2)
-        assert outline_contact(a, moved)[0] >= -1e-9
+        assert outline_contact(a, moved, INF)[0] >= -1e-9
 
 
 @given(st.floats(0.05, 1.5), st.floats(0.0, 1.2), st.floats(0.0, math.radians(20)))
@@ -64,7 +72,7 @@ def test_eq2_is_the_gap_between_the_pursuer_corner_and_the_target_side(clearance
     # the pursuer's front corner level with the target's rear quarter
     pursuer = outline_corners(-2.5 - math.cos(psi + xi) * d, start_y + moved, psi,
                               a + front_overhang, rear, half_width)
-    gap, *_ = outline_contact(target, pursuer)
+    gap, *_ = outline_contact(target, pursuer, INF)
     assert gap == pytest.approx(y_remain, abs=1e-9)
 
 

@@ -1,4 +1,8 @@
-"""The paper's measures of a PIT: the yaw-rate index, J (Eqs. 15-16), episodes, spin-out."""
+"""The paper's measures of a PIT: the yaw-rate index, J (Eqs. 15-16), episodes, spin-out.
+
+The numbers are computed by the compiled core (``pitsim.core.measures``), so that a single
+run and a batch of a million give them identically; this module names them.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +10,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from pitsim.core.measures import SPIN_OUT_HEADING, RunSummary, run_summary, skid_spin_index
 from pitsim.core.types import VehicleParams
 from pitsim.core.vehicle import steady_state_sideslip_weight
 
-SPIN_OUT_HEADING = np.pi / 2  # [rad], heading change beyond which the target has spun out
+__all__ = ["SPIN_OUT_HEADING", "Metrics", "index_j", "metrics_of", "yaw_weight"]
 
 
 def yaw_weight(vx: np.ndarray, params: VehicleParams) -> np.ndarray:
@@ -19,7 +24,9 @@ def yaw_weight(vx: np.ndarray, params: VehicleParams) -> np.ndarray:
 
 def index_j(vy: np.ndarray, yaw_rate: np.ndarray, weight: np.ndarray) -> np.ndarray:
     """J = |vy| + |W yaw_rate| [m/s]: skidding plus weighted spinning (Eq. 15)."""
-    return np.abs(vy) + np.abs(weight * yaw_rate)
+    return np.asarray(skid_spin_index(np.asarray(vy, dtype=float),
+                                      np.asarray(yaw_rate, dtype=float),
+                                      np.asarray(weight, dtype=float)))
 
 
 @dataclass(frozen=True)
@@ -43,27 +50,19 @@ class Metrics:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_summary(cls, summary) -> Metrics:
+        """From a RunSummary (or a row of its values, in its field order)."""
+        values = [float(v) for v in summary]
+        for i in (9, 10):
+            values[i] = int(values[i])
+        values[12] = bool(values[12])
+        return cls(*values)
 
-def compute_metrics(time, target_heading, target_yaw_rate, j, gap, contacts,
-                    first_contact_time) -> Metrics:
-    """Metrics of one run from its time series and its contact list (pitsim.simulate)."""
-    heading = target_heading - target_heading[0]
-    i_yaw = int(np.argmax(np.abs(target_yaw_rate)))
-    i_j = int(np.argmax(j))
-    ends = [c.time + c.duration for c in contacts]
-    max_heading = float(np.max(np.abs(heading)))
-    return Metrics(
-        yaw_rate_index_rad_s=float(contacts[0].target_post_yaw_rate),
-        peak_yaw_rate_rad_s=float(abs(target_yaw_rate[i_yaw])),
-        peak_yaw_rate_time_s=float(time[i_yaw]),
-        heading_change_rad=float(heading[-1]),
-        max_heading_change_rad=max_heading,
-        peak_j_m_s=float(j[i_j]),
-        peak_j_time_s=float(time[i_j]),
-        first_contact_time_s=float(first_contact_time),
-        last_contact_end_s=float(max(ends)),
-        n_episodes=len({c.episode for c in contacts}),
-        n_impulses=len(contacts),
-        max_overlap_m=float(max(0.0, -np.min(gap))),
-        spin_out=bool(max_heading > SPIN_OUT_HEADING),
-    )
+
+assert len(RunSummary._fields) == len(Metrics.__dataclass_fields__)
+
+
+def metrics_of(raw, target_params: VehicleParams) -> Metrics:
+    """Metrics of a successful core run (pitsim.core.engine.RunOutput)."""
+    return Metrics.from_summary(run_summary(raw, target_params))

@@ -18,7 +18,7 @@ from pitsim.core.impact import (
 )
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
-from pitsim.metrics import Metrics, compute_metrics, index_j, yaw_weight
+from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
 
 MAX_CONTACTS = 200
 
@@ -241,8 +241,7 @@ def simulate(scenario: Scenario | None = None) -> Result:
     j = index_j(target_track.vy, target_track.yaw_rate,
                 yaw_weight(target_track.vx, target.params()))
     gap = raw.gap[:n].copy()
-    metrics = compute_metrics(time, target_track.heading, target_track.yaw_rate, j, gap,
-                              contacts, raw.first_contact_time)
+    metrics = metrics_of(raw, target.params())
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
                   metrics)

@@ -101,14 +101,16 @@ def _deepest_vertex(edges_of, vertices_of):
 
 
 @jit
-def outline_contact(target_corners, pursuer_corners):
+def outline_contact(target_corners, pursuer_corners, exact_within):
     """Signed gap and contact of two rectangular outlines (global frame).
 
     Returns (gap [m], point_x, point_y [m], normal_x, normal_y): gap > 0 is the Euclidean
     distance between separated outlines, gap < 0 minus the penetration depth (the smallest
     translation that separates them, by the separating-axis theorem). The normal is the unit
     normal of the edge that defines the contact, pointing from the pursuer into the target;
-    the point lies midway between that edge and the vertex that meets it.
+    the point lies midway between that edge and the vertex that meets it. When the outlines
+    are separated by more than ``exact_within`` [m] along a separating axis, that axis's
+    separation (a lower bound of the distance) is returned instead of the distance.
     """
     s_t, edge_t, vertex_p = _deepest_vertex(target_corners, pursuer_corners)
     s_p, edge_p, vertex_t = _deepest_vertex(pursuer_corners, target_corners)
@@ -141,7 +143,7 @@ def outline_contact(target_corners, pursuer_corners):
         px = vx - 0.5 * s * nx
         py = vy - 0.5 * s * ny
     gap = s
-    if s > 0.0:
+    if 0.0 < s <= exact_within:
         gap = np.inf
         for k in range(4):
             for i in range(4):

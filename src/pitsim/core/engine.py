@@ -114,6 +114,10 @@ MODEL_COMPLIANT = 1.0  # a successive contact through the compliant contact forc
 
 
 CONTACT_FIELDS = ContactRow._fields
+COL_TIME = CONTACT_FIELDS.index("time")
+COL_EPISODE = CONTACT_FIELDS.index("episode")
+COL_TARGET_POST_YAW_RATE = CONTACT_FIELDS.index("target_post_yaw_rate")
+COL_DURATION = CONTACT_FIELDS.index("duration")
 
 
 class ManeuverParams(NamedTuple):
@@ -189,17 +193,41 @@ def _pursuer_steer(time, scenario, pursuer_params, contact_time):
     return ramp_steering(time, scenario.steer_start, rate, ratio, lock)
 
 
+NEAR_GAP = 0.5  # [m], beyond this the recorded gap is a lower bound (bounding circles or axes)
+
+
 @jit
 def _outline_contact_of(y, target_params, pursuer_params):
+    """Gap, point and normal of the two outlines (contact.outline_contact). Beyond NEAR_GAP
+    the gap is a lower bound (the bounding circles', or a separating axis's): no contact is
+    possible there and the point and normal are unused."""
     target, pursuer = _unpack(y)
-    tc = outline_corners(target.X, target.Y, target.heading,
-                         target_params.a + target_params.front_overhang,
-                         target_params.b + target_params.rear_overhang, target_params.half_width)
-    pc = outline_corners(pursuer.X, pursuer.Y, pursuer.heading,
-                         pursuer_params.a + pursuer_params.front_overhang,
-                         pursuer_params.b + pursuer_params.rear_overhang,
+    f1 = target_params.a + target_params.front_overhang
+    r1 = target_params.b + target_params.rear_overhang
+    f2 = pursuer_params.a + pursuer_params.front_overhang
+    r2 = pursuer_params.b + pursuer_params.rear_overhang
+    radius = (np.hypot(max(f1, r1), target_params.half_width)
+              + np.hypot(max(f2, r2), pursuer_params.half_width))
+    apart = np.hypot(pursuer.X - target.X, pursuer.Y - target.Y) - radius
+    if apart > NEAR_GAP:
+        return apart, 0.0, 0.0, 0.0, 1.0
+    tc = outline_corners(target.X, target.Y, target.heading, f1, r1, target_params.half_width)
+    pc = outline_corners(pursuer.X, pursuer.Y, pursuer.heading, f2, r2,
                          pursuer_params.half_width)
-    return outline_contact(tc, pc)
+    return outline_contact(tc, pc, NEAR_GAP)
+
+
+@jit
+def _closing_speed_bound(y, target_params, pursuer_params):
+    """An upper bound [m/s] of how fast any two points of the outlines approach each other."""
+    target, pursuer = _unpack(y)
+    r1 = np.hypot(max(target_params.a + target_params.front_overhang,
+                      target_params.b + target_params.rear_overhang), target_params.half_width)
+    r2 = np.hypot(max(pursuer_params.a + pursuer_params.front_overhang,
+                      pursuer_params.b + pursuer_params.rear_overhang),
+                  pursuer_params.half_width)
+    return (np.hypot(target.vx, target.vy) + np.hypot(pursuer.vx, pursuer.vy)
+            + abs(target.yaw_rate) * r1 + abs(pursuer.yaw_rate) * r2)
 
 
 @jit
@@ -245,10 +273,13 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 @jit
 def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pursuer_params,
                       options, hold_time, target_steer, pressures):
+    """Both cars' 4-DOF derivatives; crush < 0 means no contact is possible in this step."""
     target, pursuer = _unpack(y)
     steer = _pursuer_steer(time, scenario, pursuer_params, hold_time)
-    fx, fy, fn, px, py, _, _, _, _ = _compliant_force(y, crush, scenario, coefficients,
-                                                     target_params, pursuer_params)
+    fx = fy = fn = px = py = 0.0
+    if crush >= 0.0:
+        fx, fy, fn, px, py, _, _, _, _ = _compliant_force(y, crush, scenario, coefficients,
+                                                         target_params, pursuer_params)
     f1x = f1y = x1 = y1 = f2x = f2y = x2 = y2 = 0.0
     if fn > 0.0:
         c1 = cos(target.heading)
@@ -384,6 +415,14 @@ def _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
     z = pre_z[0].copy()
     t = 0.0
     k = 0
+    # before steer_start both cars drive straight: the state is known exactly
+    while t + dt <= scenario.steer_start and k < len(pre_t) - 2:
+        t += dt
+        k += 1
+        pre_z[k] = z
+        pre_z[k, 0] = scenario.speed * t
+        pre_t[k] = t
+    z = pre_z[k].copy()
     t_limit = scenario.steer_start + scenario.max_time_to_contact
     while t < t_limit and k < len(pre_t) - 2:
         z_new = _bicycle_rk4(z, t, dt, scenario, pursuer_params, options)
@@ -523,8 +562,14 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     peak_headings = (0.0, 0.0)
     target_steer = 0.0
     pressures = NO_BRAKING
+    gap_now = gap
     while t < t_end - 1e-12 and k < n_max - 2:
         h = min(dt, t_end - t)
+        # no contact force is possible in this step if the outlines cannot close the gap
+        step_crush = crush
+        if gap_now + crush > 2.0 * h * _closing_speed_bound(y, target_params, pursuer_params) \
+                + 1e-3:
+            step_crush = -1.0
         # the target's driver and ESC: discrete controllers, held over the step
         j = max(0, np.searchsorted(out.time[: k + 1], t - driver.reaction_delay) - 1)
         delayed = VehicleState(out.target[j, 0], out.target[j, 1], out.target[j, 2],
@@ -540,14 +585,15 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
                      rate_limited(pressures[1], command[1], esc.pressure_rate, h),
                      rate_limited(pressures[2], command[2], esc.pressure_rate, h),
                      rate_limited(pressures[3], command[3], esc.pressure_rate, h))
-        y = _pair_rk4(y, t, h, crush, scenario, coefficients, target_params, pursuer_params,
-                      options, hold_time, target_steer, pressures)
+        y = _pair_rk4(y, t, h, step_crush, scenario, coefficients, target_params,
+                      pursuer_params, options, hold_time, target_steer, pressures)
         t = t + h
         for i in range(16):
             if not isfinite(y[i]):
                 return _finish(out, STATUS_NOT_FINITE, k + 1, n_contacts, t_first)
         fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
             y, crush, scenario, coefficients, target_params, pursuer_params)
+        gap_now = gap
         k += 1
         _record(out, k, t, y, target_steer,
                 _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, fn, pressures)

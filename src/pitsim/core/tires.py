@@ -21,6 +21,8 @@ def slip_angle(u, v, steer, slip_model):
     """
     if slip_model == SLIP_PAPER:
         return steer - v / u
+    if steer == 0.0:
+        return -atan2(v, abs(u))
     c = cos(steer)
     s = sin(steer)
     u_wheel = c * u + s * v

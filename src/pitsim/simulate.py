@@ -340,3 +340,61 @@ def solve_impact_case(case) -> dict:
                    "converged": bool(res.converged)},
         "inputs": case.model_dump(),
     }
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Metrics of many runs: one row per scenario, the columns of Metrics (SI)."""
+
+    status: np.ndarray  # (n,) core status; 0 = OK
+    summaries: np.ndarray  # (n, len(Metrics fields)), NaN where the status is not OK
+
+    def metrics(self, i: int) -> Metrics:
+        return Metrics.from_summary(self.summaries[i])
+
+    def error(self, i: int) -> str:
+        """The message a single run would raise for case i ('' when it succeeded)."""
+        return _STATUS_TEXT.get(int(self.status[i]), "") if self.status[i] else ""
+
+
+_STATUS_TEXT = {
+    engine.STATUS_NO_CONTACT: "the pursuer never reached the target",
+    engine.STATUS_NOT_CONVERGED: "the collision model did not converge",
+    engine.STATUS_NOT_FINITE: "a state became infinite or NaN",
+    engine.STATUS_TOO_MANY_CONTACTS: "more contacts than the limit",
+}
+
+
+def pack_scenario(scenario: Scenario) -> np.ndarray:
+    """The packed core inputs of one scenario (pitsim.core.batch)."""
+    from pitsim.core.batch import pack_case
+
+    target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
+    pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
+    inputs = core_inputs(scenario, target, pursuer)
+    return pack_case(inputs[0], inputs[1], target.params(), pursuer.params(), *inputs[2:])
+
+
+_VEHICLES: dict[tuple[str, str], Vehicle] = {}
+
+
+def _cached_vehicle(name: str, label: str) -> Vehicle:
+    key = (name, label)
+    if key not in _VEHICLES:
+        _VEHICLES[key] = load_vehicle(name, label)
+    return _VEHICLES[key]
+
+
+def simulate_batch(scenarios) -> BatchResult:
+    """Run many scenarios in parallel on all cores (numba threads), with the same compiled
+    physics and metrics as ``simulate``; no time series are kept."""
+    rows = np.stack([pack_scenario(s) for s in scenarios])
+    return simulate_rows(rows)
+
+
+def simulate_rows(rows: np.ndarray) -> BatchResult:
+    """Run packed rows (pack_scenario) in parallel."""
+    from pitsim.core.batch import run_batch
+
+    status, summaries = run_batch(np.ascontiguousarray(rows, dtype=np.float64))
+    return BatchResult(status, summaries)

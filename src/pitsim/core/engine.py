@@ -271,15 +271,15 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 
 
 @jit
-def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pursuer_params,
-                      options, hold_time, target_steer, pressures):
-    """Both cars' 4-DOF derivatives; crush < 0 means no contact is possible in this step."""
-    target, pursuer = _unpack(y)
+def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, target_params,
+                      pursuer_params, options, hold_time, target_steer, pressures):
+    """Both cars' 4-DOF derivatives (VehicleStates); crush < 0: no contact in this step."""
     steer = _pursuer_steer(time, scenario, pursuer_params, hold_time)
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
-        fx, fy, fn, px, py, _, _, _, _ = _compliant_force(y, crush, scenario, coefficients,
-                                                         target_params, pursuer_params)
+        fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
+                                                         scenario, coefficients, target_params,
+                                                         pursuer_params)
     f1x = f1y = x1 = y1 = f2x = f2y = x2 = y2 = 0.0
     if fn > 0.0:
         c1 = cos(target.heading)
@@ -293,12 +293,36 @@ def _pair_derivatives(y, time, crush, scenario, coefficients, target_params, pur
         f2y = -(-s2 * fx + c2 * fy)
         x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
     d1 = four_dof_derivatives(target, target_steer, pressures, f1x, f1y, x1, y1,
-                              scenario.impact_height,
-                              target_params, options.road_friction, options.slip_model)
+                              scenario.impact_height, target_params, options.road_friction,
+                              options.slip_model)
     d2 = four_dof_derivatives(pursuer, steer, NO_BRAKING, f2x, f2y, x2, y2,
-                              scenario.impact_height,
-                              pursuer_params, options.road_friction, options.slip_model)
-    return _pack(d1, d2)
+                              scenario.impact_height, pursuer_params, options.road_friction,
+                              options.slip_model)
+    return d1, d2
+
+
+@jit
+def _step(s, d, h):
+    """s + h d for VehicleStates (no heap allocation)."""
+    return VehicleState(s.X + h * d.X, s.Y + h * d.Y, s.heading + h * d.heading,
+                        s.vx + h * d.vx, s.vy + h * d.vy, s.yaw_rate + h * d.yaw_rate,
+                        s.roll_rate + h * d.roll_rate, s.roll_angle + h * d.roll_angle)
+
+
+@jit
+def _rk4_sum(s, k1, k2, k3, k4, h):
+    w = h / 6.0
+    return VehicleState(
+        s.X + w * (k1.X + 2.0 * k2.X + 2.0 * k3.X + k4.X),
+        s.Y + w * (k1.Y + 2.0 * k2.Y + 2.0 * k3.Y + k4.Y),
+        s.heading + w * (k1.heading + 2.0 * k2.heading + 2.0 * k3.heading + k4.heading),
+        s.vx + w * (k1.vx + 2.0 * k2.vx + 2.0 * k3.vx + k4.vx),
+        s.vy + w * (k1.vy + 2.0 * k2.vy + 2.0 * k3.vy + k4.vy),
+        s.yaw_rate + w * (k1.yaw_rate + 2.0 * k2.yaw_rate + 2.0 * k3.yaw_rate + k4.yaw_rate),
+        s.roll_rate + w * (k1.roll_rate + 2.0 * k2.roll_rate + 2.0 * k3.roll_rate
+                           + k4.roll_rate),
+        s.roll_angle + w * (k1.roll_angle + 2.0 * k2.roll_angle + 2.0 * k3.roll_angle
+                            + k4.roll_angle))
 
 
 @jit
@@ -306,17 +330,19 @@ def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_
               hold_time, target_steer, pressures):
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; the
     target's steering and brake pressures are held over the step (discrete controllers)."""
-    k1 = _pair_derivatives(y, time, crush, scenario, coefficients, target_params,
-                           pursuer_params, options, hold_time, target_steer, pressures)
-    k2 = _pair_derivatives(y + 0.5 * h * k1, time + 0.5 * h, crush, scenario, coefficients,
-                           target_params, pursuer_params, options, hold_time, target_steer,
-                           pressures)
-    k3 = _pair_derivatives(y + 0.5 * h * k2, time + 0.5 * h, crush, scenario, coefficients,
-                           target_params, pursuer_params, options, hold_time, target_steer,
-                           pressures)
-    k4 = _pair_derivatives(y + h * k3, time + h, crush, scenario, coefficients, target_params,
-                           pursuer_params, options, hold_time, target_steer, pressures)
-    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    t0, p0 = _unpack(y)
+    a1, b1 = _pair_derivatives(t0, p0, time, crush, scenario, coefficients, target_params,
+                               pursuer_params, options, hold_time, target_steer, pressures)
+    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), time + 0.5 * h,
+                               crush, scenario, coefficients, target_params, pursuer_params,
+                               options, hold_time, target_steer, pressures)
+    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), time + 0.5 * h,
+                               crush, scenario, coefficients, target_params, pursuer_params,
+                               options, hold_time, target_steer, pressures)
+    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), time + h, crush, scenario,
+                               coefficients, target_params, pursuer_params, options, hold_time,
+                               target_steer, pressures)
+    return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
 
 
 @jit
@@ -460,15 +486,18 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     n_max = int((scenario.steer_start + scenario.max_time_to_contact
                  + scenario.duration_after_contact + coefficients.duration) / dt) + 16
     contacts = np.zeros((scenario.max_contacts, len(CONTACT_FIELDS)))
-    out = RunOutput(STATUS_OK, 0, 0, np.nan, np.zeros(n_max), np.zeros((n_max, 8)),
-                    np.zeros((n_max, 8)), np.zeros(n_max), np.zeros(n_max), np.zeros(n_max),
-                    np.zeros(n_max), np.zeros((n_max, 4)), contacts)
+    # np.empty: rows are written before they are read, and untouched pages cost nothing
+    out = RunOutput(STATUS_OK, 0, 0, np.nan, np.empty(n_max), np.empty((n_max, 8)),
+                    np.empty((n_max, 8)), np.empty(n_max), np.empty(n_max), np.empty(n_max),
+                    np.empty(n_max), np.empty((n_max, 4)), contacts)
 
     # --- 1. pre-impact: the pursuer on the bicycle model, the target straight ------------
     start_y = -side * (target_params.half_width + scenario.lateral_clearance
                        + pursuer_params.half_width)
-    pre_t = np.zeros(n_max)
-    pre_z = np.zeros((n_max, 5))
+    pre_t = np.empty(n_max)
+    pre_z = np.empty((n_max, 5))
+    pre_t[0] = 0.0
+    pre_z[0] = 0.0
     pre_z[0, 1] = start_y
     found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
                                        pre_z)

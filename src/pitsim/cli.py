@@ -215,6 +215,75 @@ def study_grid(
                       "results.zarr, results.csv, cases.jsonl")
 
 
+@study_app.command("montecarlo")
+def study_montecarlo(
+    sample: Annotated[list[str], typer.Option(
+        "--sample", metavar="KEY=DIST(...)",
+        help="a sampled scenario key: uniform(a,b), normal(mean,sd), lognormal(mu,sigma) or "
+             "triangular(low,mode,high), in the key's unit (repeatable)")],
+    n: Annotated[int, typer.Option("--n", help="number of cases")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="random seed")] = 1,
+    assignments: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")] = None,
+    out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-mc"),
+    chunk: Annotated[int, typer.Option("--chunk", help="cases per task")] = 1000,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="a running dask scheduler, tcp://HOST:PORT (default: a local "
+                            "cluster)")] = None,
+    workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
+    resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted study")] =
+    False,
+    j_threshold: Annotated[float, typer.Option(
+        "--j-threshold", help="report P(peak J above this) [m/s]")] = 15.0,
+    risk_map: Annotated[str | None, typer.Option(
+        "--risk-map", metavar="KEY1,KEY2", help="two sampled keys for the risk map "
+                                                "(default: the first two)")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar or table")] = False,
+) -> None:
+    """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
+    finish), statistics.json with confidence intervals, histograms and a risk map."""
+    from pitsim.studies.montecarlo import (
+        Sample,
+        plot_montecarlo,
+        run_montecarlo,
+        statistics,
+    )
+
+    try:
+        samples = [Sample.parse(text) for text in sample]
+        base = dict(parse_assignment(a) for a in assignments or [])
+        keys = [s.key for s in samples]
+        if risk_map:
+            chosen = tuple(k.strip() for k in risk_map.split(","))
+            if len(chosen) != 2 or not set(chosen) <= set(keys):
+                raise ConfigError(f"--risk-map {risk_map!r}: name two of the sampled keys "
+                                  f"({', '.join(keys)})")
+        else:
+            chosen = tuple(keys[:2]) if len(keys) >= 2 else None
+        store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
+                               progress=not quiet, workers=workers)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished cases are kept in {out}/results.zarr; continue with "
+              "the same command and --resume", file=sys.stderr)
+        raise typer.Exit(130) from None
+    stats = statistics(store, j_threshold)
+    _write_json(out / "statistics.json", stats)
+    plot_montecarlo(store, out, chosen)
+    if quiet:
+        return
+    p = stats["p_spin_out"]
+    q = stats["p_peak_j_above"]
+    console.print(f"{stats['succeeded']} of {stats['cases']} cases succeeded "
+                  f"({stats['failed']} without result)")
+    console.print(f"P(spin-out) = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
+                  f"{p['ci95'][1]:.4f}); P(peak J > {q['threshold_m_s']:g} m/s) = "
+                  f"{q['estimate']:.4f} (95 % CI {q['ci95'][0]:.4f}-{q['ci95'][1]:.4f})")
+    console.print(f"wrote {out}/results.zarr, statistics.json, histograms.png"
+                  + (", risk_map.png" if chosen else ""))
+
+
 @app.command()
 def figures(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-figures"),

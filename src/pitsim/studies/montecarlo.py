@@ -1,0 +1,384 @@
+"""Monte Carlo studies on dask.distributed, written case by case into a Zarr store.
+
+The samples of all N cases are drawn up front from one seeded generator, so a study is
+reproducible from its seed whatever the chunking, the cluster or the interruptions. Cases run
+in chunks, one dask task per chunk, each on the compiled batch path (``simulate_rows``); every
+task writes its chunk's region of the store and then marks the chunk done. An interrupted
+study (Ctrl-C, a killed client) resumes from the chunks not yet marked; a killed worker's
+task is rerun by dask and rewrites the same region, so no case is lost or duplicated.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
+from pitsim.metrics import Metrics
+from pitsim.units import from_si, to_si
+
+METRICS = tuple(Metrics.__dataclass_fields__)
+STORE = "results.zarr"
+_DISTRIBUTION = re.compile(r"^\s*(\w+)\s*\(([^)]*)\)\s*$")
+_PARAMETERS = {"uniform": 2, "normal": 2, "lognormal": 2, "triangular": 3}
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sampled scenario key: ``key=uniform(a,b)``, ``normal(mean,sd)``,
+    ``lognormal(mu,sigma)`` (of the log) or ``triangular(low,mode,high)``, in the key's unit."""
+
+    key: str
+    distribution: str
+    parameters: tuple[float, ...]
+
+    @classmethod
+    def parse(cls, text: str) -> Sample:
+        key, _, spec = text.partition("=")
+        key = key.strip()
+        if key not in Scenario.model_fields or _unit_of(Scenario.model_fields[key]) is None:
+            raise ConfigError(f"--sample {key}: not a numeric scenario key "
+                              "(pitsim run --help lists the keys)")
+        match = _DISTRIBUTION.match(spec)
+        if not match or match.group(1) not in _PARAMETERS:
+            raise ConfigError(f"--sample {text!r}: expected KEY=uniform(a,b), normal(mean,sd), "
+                              "lognormal(mu,sigma) or triangular(low,mode,high)")
+        name = match.group(1)
+        try:
+            parameters = tuple(float(p) for p in match.group(2).split(","))
+        except ValueError:
+            raise ConfigError(f"--sample {text!r}: the parameters must be numbers") from None
+        if len(parameters) != _PARAMETERS[name]:
+            raise ConfigError(f"--sample {text!r}: {name} takes {_PARAMETERS[name]} numbers")
+        if name == "uniform" and not parameters[0] < parameters[1]:
+            raise ConfigError(f"--sample {text!r}: uniform(a,b) needs a < b")
+        if name in ("normal", "lognormal") and parameters[1] <= 0:
+            raise ConfigError(f"--sample {text!r}: the spread must be > 0")
+        if name == "triangular" and not parameters[0] <= parameters[1] <= parameters[2]:
+            raise ConfigError(f"--sample {text!r}: triangular needs low <= mode <= high")
+        return cls(key, name, parameters)
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """n values in the key's input unit."""
+        p = self.parameters
+        if self.distribution == "uniform":
+            return rng.uniform(p[0], p[1], n)
+        if self.distribution == "normal":
+            return rng.normal(p[0], p[1], n)
+        if self.distribution == "lognormal":
+            return rng.lognormal(p[0], p[1], n)
+        return rng.triangular(p[0], p[1], p[2], n)
+
+    def unit(self):
+        return _unit_of(Scenario.model_fields[self.key])
+
+
+def _allowed(key: str, si_values: np.ndarray) -> np.ndarray:
+    """Which SI values the scenario key accepts (its validated range)."""
+    import annotated_types
+
+    ok = np.isfinite(si_values)
+    for item in Scenario.model_fields[key].metadata:
+        if isinstance(item, annotated_types.Gt):
+            ok &= si_values > item.gt
+        elif isinstance(item, annotated_types.Ge):
+            ok &= si_values >= item.ge
+        elif isinstance(item, annotated_types.Lt):
+            ok &= si_values < item.lt
+        elif isinstance(item, annotated_types.Le):
+            ok &= si_values <= item.le
+    return ok
+
+
+def draw_samples(samples: list[Sample], n: int, seed: int) -> dict[str, np.ndarray]:
+    """SI values of every sampled key for n cases, reproducible from the seed. Values outside
+    a key's valid range are redrawn (the distributions are truncated to it)."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for sample in samples:
+        unit = sample.unit()
+        factor = to_si(1.0, unit.input, unit.si)
+        values = sample.draw(rng, n) * factor
+        for _ in range(1000):
+            bad = ~_allowed(sample.key, values)
+            if not bad.any():
+                break
+            values[bad] = sample.draw(rng, int(bad.sum())) * factor
+        else:
+            raise ConfigError(f"--sample {sample.key}: the distribution lies almost entirely "
+                              "outside the key's valid range")
+        out[sample.key] = values
+    return out
+
+
+def _spec(samples, base, n, seed, chunk):
+    from pitsim.studies.grid import model_fingerprint
+
+    return {"samples": [[s.key, s.distribution, list(s.parameters)] for s in samples],
+            "base": {k: str(v) for k, v in sorted(base.items())}, "n": n, "seed": seed,
+            "chunk": chunk, "model": model_fingerprint()}
+
+
+def open_store(out: Path, samples, base, n, seed, chunk, resume: bool):
+    """Create the study's Zarr store, or reopen it for --resume (same study only)."""
+    import zarr
+
+    path = out / STORE
+    spec = _spec(samples, base, n, seed, chunk)
+    if path.exists():
+        group = zarr.open_group(str(path), mode="r+")
+        if not resume:
+            raise ConfigError(f"{path} exists: add --resume to continue it, or choose another "
+                              "--out")
+        if json.loads(group.attrs["spec"]) != spec:
+            raise ConfigError(f"{path} holds a different study (samples, --set, n, seed, "
+                              "chunk size or model differ): choose another --out")
+        return group
+    out.mkdir(parents=True, exist_ok=True)
+    group = zarr.open_group(str(path), mode="w")
+    group.attrs["spec"] = json.dumps(spec)
+    n_chunks = math.ceil(n / chunk)
+    values = draw_samples(samples, n, seed)
+    for key, column in values.items():
+        group.create_array(f"input_{key}", data=column, chunks=(chunk,))
+    for name in METRICS:
+        group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8", fill_value=np.nan)
+    group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1)
+    group.create_array("chunk_done", shape=(n_chunks,), chunks=(1,), dtype="bool",
+                       fill_value=False)
+    return group
+
+
+def run_chunk(store: str, index: int, chunk: int, n: int, keys: list[str],
+              base: dict) -> int:
+    """One dask task: run cases [index*chunk, ...) and write them; returns the case count."""
+    import numba
+    import zarr
+
+    from pitsim.simulate import pack_scenario, simulate_rows
+
+    numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
+    group = zarr.open_group(store, mode="r+")
+    lo, hi = index * chunk, min(n, (index + 1) * chunk)
+    columns = {key: group[f"input_{key}"][lo:hi] for key in keys}
+    rows = []
+    for i in range(hi - lo):
+        overrides = dict(base)
+        overrides.update({key: float(columns[key][i]) * _input_factor(key) for key in keys})
+        rows.append(pack_scenario(load_scenario(None, overrides)))
+    batch = simulate_rows(np.stack(rows))
+    for j, name in enumerate(METRICS):
+        group[name][lo:hi] = batch.summaries[:, j]
+    group["status"][lo:hi] = batch.status
+    group["chunk_done"][index] = True  # last: a chunk is done only once all of it is written
+    return hi - lo
+
+
+def _input_factor(key: str) -> float:
+    """SI -> the unit a bare number of the key is read in."""
+    unit = _unit_of(Scenario.model_fields[key])
+    return from_si(1.0, unit.input, unit.si)
+
+
+def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
+                   base: dict | None = None, chunk: int = 1000, scheduler: str | None = None,
+                   resume: bool = False, progress: bool = True, workers: int = 2) -> Path:
+    """Run (or resume) a Monte Carlo study; returns the store path. ``scheduler``: the
+    address of a running dask scheduler (tcp://HOST:PORT); None starts a local cluster of
+    ``workers`` processes."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    if n < 1:
+        raise ConfigError("--n must be at least 1")
+    if chunk < 1:
+        raise ConfigError("--chunk must be at least 1")
+    out = Path(out)
+    base = dict(base or {})
+    if set(base) & {s.key for s in samples}:
+        raise ConfigError("a key is both sampled and set")
+    load_scenario(None, base)  # a bad --set fails here, before anything runs
+    group = open_store(out, samples, base, n, seed, chunk, resume)
+    done = group["chunk_done"][:]
+    pending = [int(i) for i in np.flatnonzero(~done)]
+    keys = [s.key for s in samples]
+    store = str(out / STORE)
+    _warm_up()
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    finished = int(done.sum())
+    try:
+        futures = [client.submit(run_chunk, store, i, chunk, n, keys, base, pure=False,
+                                 retries=3, key=f"pitsim-mc-{i}-{time.time_ns()}")
+                   for i in pending]
+        with _progress(progress, math.ceil(n / chunk), finished, chunk, n) as bar:
+            for future in as_completed(futures):
+                future.result()
+                bar.advance()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return out / STORE
+
+
+def _warm_up() -> None:
+    """Compile (or load) the core once in this process, so workers find the cache."""
+    from pitsim.simulate import pack_scenario, simulate_rows
+
+    simulate_rows(np.stack([pack_scenario(Scenario(duration_after_contact=0.2))]))
+
+
+class _progress:
+    """A progress bar in cases, with cases per second and the time left."""
+
+    def __init__(self, enabled, n_chunks, done_chunks, chunk, n):
+        self.enabled = enabled
+        self.chunk = chunk
+        self.n = n
+        self.done = min(n, done_chunks * chunk)
+        self.start_done = self.done
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeRemainingColumn,
+            )
+
+            self.progress = Progress(TextColumn("cases"), BarColumn(), MofNCompleteColumn(),
+                                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn())
+            self.progress.__enter__()
+            self.task = self.progress.add_task("mc", total=self.n, completed=self.done,
+                                               rate="")
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.progress.__exit__(*exc)
+        return False
+
+    def advance(self):
+        self.done = min(self.n, self.done + self.chunk)
+        if self.enabled:
+            rate = (self.done - self.start_done) / max(time.perf_counter() - self.t0, 1e-9)
+            self.progress.update(self.task, completed=self.done, rate=f"{rate:.0f} cases/s")
+
+
+# --- statistics and plots ----------------------------------------------------------------
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion (Wilson, JASA 22, 1927)."""
+    if trials == 0:
+        return (math.nan, math.nan)
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) \
+        / (1 + z * z / trials)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def statistics(store: str | Path, j_threshold: float) -> dict:
+    """Distribution of every metric, the probability of spin-out and of J above a threshold
+    [m/s], with 95 % confidence intervals, over the finished cases."""
+    import zarr
+
+    group = zarr.open_group(str(store), mode="r")
+    status = group["status"][:]
+    ok = status == 0
+    n_ok = int(ok.sum())
+    result = {"cases": int(len(status)), "finished": int((status >= 0).sum()),
+              "succeeded": n_ok, "failed": int((status > 0).sum()), "metrics": {}}
+    for name in METRICS:
+        values = group[name][:][ok]
+        if not len(values):
+            continue
+        q = np.percentile(values, [5, 25, 50, 75, 95])
+        result["metrics"][name] = {
+            "mean": float(values.mean()), "std": float(values.std(ddof=1)) if n_ok > 1 else 0.0,
+            "min": float(values.min()), "p5": float(q[0]), "p25": float(q[1]),
+            "median": float(q[2]), "p75": float(q[3]), "p95": float(q[4]),
+            "max": float(values.max())}
+    spins = int(group["spin_out"][:][ok].sum())
+    above = int((group["peak_j_m_s"][:][ok] > j_threshold).sum())
+    result["p_spin_out"] = {"estimate": spins / n_ok if n_ok else math.nan,
+                            "ci95": wilson_interval(spins, n_ok)}
+    result["p_peak_j_above"] = {"threshold_m_s": j_threshold,
+                                "estimate": above / n_ok if n_ok else math.nan,
+                                "ci95": wilson_interval(above, n_ok)}
+    return result
+
+
+def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, str] | None,
+                    bins: int = 12) -> list[Path]:
+    """Histograms of the main metrics and a risk map (probability of spin-out) over two
+    sampled inputs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import zarr
+
+    group = zarr.open_group(str(store), mode="r")
+    ok = group["status"][:] == 0
+    out = Path(out)
+    paths = []
+    shown = (("yaw_rate_index_rad_s", "yaw-rate index [deg/s]", math.degrees(1.0)),
+             ("peak_yaw_rate_rad_s", "peak |yaw rate| [deg/s]", math.degrees(1.0)),
+             ("peak_j_m_s", "peak J [m/s]", 1.0),
+             ("heading_change_rad", "heading change at the end [deg]", math.degrees(1.0)))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), layout="constrained")
+    for ax, (name, label, scale) in zip(axes.flat, shown, strict=True):
+        values = group[name][:][ok] * scale
+        ax.hist(values, bins=60, color="#4c72b0", alpha=0.85)
+        ax.set_xlabel(label)
+        ax.set_ylabel("cases")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Monte Carlo: {int(ok.sum())} cases", fontsize=11)
+    for suffix in ("png", "svg"):
+        path = out / f"histograms.{suffix}"
+        fig.savefig(path, dpi=120)
+        paths.append(path)
+    plt.close(fig)
+    if risk_keys:
+        kx, ky = risk_keys
+        x = group[f"input_{kx}"][:][ok] * _input_factor(kx)
+        y = group[f"input_{ky}"][:][ok] * _input_factor(ky)
+        spin = group["spin_out"][:][ok]
+        ex = np.linspace(x.min(), x.max(), bins + 1)
+        ey = np.linspace(y.min(), y.max(), bins + 1)
+        count, _, _ = np.histogram2d(x, y, [ex, ey])
+        hits, _, _ = np.histogram2d(x, y, [ex, ey], weights=spin)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            probability = np.where(count > 0, hits / count, np.nan)
+        fig, ax = plt.subplots(figsize=(7, 5.5), layout="constrained")
+        mesh = ax.pcolormesh(ex, ey, probability.T, cmap="magma_r", vmin=0, vmax=1)
+        fig.colorbar(mesh, ax=ax, label="probability of spin-out")
+        ax.set_xlabel(f"{kx} [{_unit_label(kx)}]")
+        ax.set_ylabel(f"{ky} [{_unit_label(ky)}]")
+        ax.set_title("Risk map: share of cases that spin out, per bin", fontsize=10)
+        for suffix in ("png", "svg"):
+            path = out / f"risk_map.{suffix}"
+            fig.savefig(path, dpi=120)
+            paths.append(path)
+        plt.close(fig)
+    return paths
+
+
+def _unit_label(key: str) -> str:
+    unit = _unit_of(Scenario.model_fields[key])
+    return "-" if unit.input == "dimensionless" else unit.input

@@ -1,0 +1,154 @@
+"""Monte Carlo on dask.distributed: reproducibility, statistics, and interruptions that lose or
+duplicate no case (Ctrl-C, a killed client, a killed worker)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import zarr
+
+from pitsim import Scenario, simulate
+from pitsim.config import ConfigError
+from pitsim.studies.montecarlo import (
+    METRICS,
+    Sample,
+    draw_samples,
+    run_montecarlo,
+    statistics,
+    wilson_interval,
+)
+
+SAMPLES = ["restitution=uniform(0.1,0.6)", "road_friction=normal(0.8,0.1)"]
+FAST = {"duration_after_contact": 1.0, "time_step": 0.004}
+
+
+def samples():
+    return [Sample.parse(s) for s in SAMPLES]
+
+
+def stored(path):
+    group = zarr.open_group(str(path / "results.zarr"), mode="r")
+    return {name: group[name][:] for name in (*METRICS, "status", "chunk_done")}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted study of 600 cases on a local cluster of two workers."""
+    out = tmp_path_factory.mktemp("mc-ref")
+    run_montecarlo(samples(), 600, 7, out, FAST, chunk=50, progress=False, workers=2)
+    return stored(out)
+
+
+def test_samples_are_reproducible_and_truncated_to_the_valid_range():
+    a = draw_samples(samples(), 5000, 3)
+    b = draw_samples(samples(), 5000, 3)
+    np.testing.assert_array_equal(a["road_friction"], b["road_friction"])
+    assert (a["road_friction"] > 0).all() and (a["road_friction"] <= 1.5).all()
+    assert abs(a["road_friction"].mean() - 0.8) < 0.01
+    rate = draw_samples([Sample.parse("steering_rate=uniform(100,340)")], 1000, 1)
+    assert rate["steering_rate"].max() <= np.radians(340)  # stored in SI (rad/s)
+    with pytest.raises(ConfigError, match="uniform"):
+        Sample.parse("restitution=gaussian(0.4,0.1)")
+    with pytest.raises(ConfigError, match="numeric scenario key"):
+        Sample.parse("side=uniform(0,1)")
+
+
+def test_every_case_equals_its_single_run(reference, tmp_path):
+    assert reference["chunk_done"].all() and (reference["status"] == 0).all()
+    values = draw_samples(samples(), 600, 7)
+    for i in (0, 123, 599):
+        single = simulate(Scenario(restitution=values["restitution"][i],
+                                   road_friction=values["road_friction"][i], **FAST)).metrics
+        assert reference["yaw_rate_index_rad_s"][i] == single.yaw_rate_index_rad_s
+        assert reference["peak_j_m_s"][i] == single.peak_j_m_s
+
+
+def test_result_does_not_depend_on_chunking(reference, tmp_path):
+    run_montecarlo(samples(), 600, 7, tmp_path, FAST, chunk=173, progress=False, workers=2)
+    again = stored(tmp_path)
+    np.testing.assert_array_equal(again["peak_yaw_rate_rad_s"],
+                                  reference["peak_yaw_rate_rad_s"])
+
+
+def test_statistics_and_confidence_intervals(reference, tmp_path):
+    run_montecarlo(samples(), 600, 7, tmp_path, FAST, chunk=100, progress=False, workers=2)
+    stats = statistics(tmp_path / "results.zarr", j_threshold=12.0)
+    j = reference["peak_j_m_s"]
+    assert stats["metrics"]["peak_j_m_s"]["mean"] == pytest.approx(j.mean())
+    share = float((j > 12.0).mean())
+    lo, hi = stats["p_peak_j_above"]["ci95"]
+    assert stats["p_peak_j_above"]["estimate"] == pytest.approx(share)
+    assert lo <= share <= hi
+    # Wilson interval, a textbook value: 50 of 100 -> [0.404, 0.596]
+    assert wilson_interval(50, 100) == pytest.approx((0.4038, 0.5962), abs=1e-4)
+
+
+def cli(*args):
+    return [sys.executable, "-m", "pitsim.cli", "study", "montecarlo",
+            *sum((["--sample", s] for s in SAMPLES), []), "--n", "600", "--seed", "7",
+            "--chunk", "50", "--set", "duration_after_contact=1.0", "--set", "time_step=0.004",
+            "--quiet", *args]
+
+
+def wait_for_chunks(out, at_least, timeout=300):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            done = zarr.open_group(str(out / "results.zarr"), mode="r")["chunk_done"][:]
+            if done.sum() >= at_least:
+                return int(done.sum())
+        except Exception:  # the store is being created
+            pass
+        time.sleep(0.2)
+    raise AssertionError("no progress")
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "killed"])
+def test_interrupted_client_resumes_without_losing_or_duplicating(reference, tmp_path, how):
+    proc = subprocess.Popen(cli("--out", str(tmp_path)), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    wait_for_chunks(tmp_path, 2)
+    os.killpg(proc.pid, how) if how == signal.SIGKILL else proc.send_signal(how)
+    _, err = proc.communicate(timeout=120)
+    if how == signal.SIGINT:
+        assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err
+    partial = stored(tmp_path)
+    assert 0 < partial["chunk_done"].sum() < len(partial["chunk_done"])
+    fresh = subprocess.run(cli("--out", str(tmp_path)), capture_output=True, text=True)
+    assert fresh.returncode == 2 and "--resume" in fresh.stderr  # never silently overwritten
+    resumed = subprocess.run(cli("--out", str(tmp_path), "--resume"), capture_output=True,
+                             text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    final = stored(tmp_path)
+    assert final["chunk_done"].all() and (final["status"] == 0).all()
+    for name in METRICS:
+        np.testing.assert_array_equal(final[name], reference[name])
+    assert json.loads((tmp_path / "statistics.json").read_text())["succeeded"] == 600
+
+
+def test_killed_worker_loses_no_case(reference, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        import threading
+
+        def kill_one_worker():
+            wait_for_chunks(tmp_path, 2)
+            pids = client.run(os.getpid)
+            os.kill(next(iter(pids.values())), signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_one_worker)
+        killer.start()
+        run_montecarlo(samples(), 600, 7, tmp_path, FAST, chunk=50,
+                       scheduler=cluster.scheduler_address, progress=False)
+        killer.join()
+    final = stored(tmp_path)
+    assert final["chunk_done"].all()
+    for name in METRICS:
+        np.testing.assert_array_equal(final[name], reference[name])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -227,8 +228,8 @@ def simulate(scenario: Scenario | None = None) -> Result:
     the first contact. Raises ConfigError for inconsistent input and SimulationError when the
     physics cannot give an answer (no contact, a collision solve that does not converge)."""
     scenario = scenario or Scenario()
-    target = load_vehicle(scenario.target_vehicle, "target_vehicle")
-    pursuer = load_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
+    target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
+    pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
     raw = engine.run_maneuver(inputs[0], inputs[1], target.params(), pursuer.params(),
                               *inputs[2:])
@@ -375,11 +376,14 @@ def pack_scenario(scenario: Scenario) -> np.ndarray:
     return pack_case(inputs[0], inputs[1], target.params(), pursuer.params(), *inputs[2:])
 
 
-_VEHICLES: dict[tuple[str, str], Vehicle] = {}
+_VEHICLES: dict[tuple, Vehicle] = {}
 
 
 def _cached_vehicle(name: str, label: str) -> Vehicle:
-    key = (name, label)
+    """load_vehicle, remembered per preset name or per file and its modification time."""
+    path = Path(name)
+    stamp = path.stat().st_mtime_ns if path.is_file() else None
+    key = (name, label, stamp)
     if key not in _VEHICLES:
         _VEHICLES[key] = load_vehicle(name, label)
     return _VEHICLES[key]

@@ -69,15 +69,16 @@ def test_grid_values_are_the_single_run_values(tmp_path):
 def test_interrupted_grid_resumes_without_recomputing(tmp_path, monkeypatch):
     axes = [Axis.parse("lateral_clearance=0.3,0.5,0.7"), Axis.parse("restitution=0.2,0.5")]
     calls = []
-    real = grid.run_case
+    real = grid.run_cases
+    monkeypatch.setattr(grid, "GRID_BATCH", 1)  # log every case
 
-    def interrupted(scenario):
+    def interrupted(scenarios):
         if len(calls) == 4:
             raise KeyboardInterrupt
-        calls.append(scenario)
-        return real(scenario)
+        calls.extend(scenarios)
+        return real(scenarios)
 
-    monkeypatch.setattr(grid, "run_case", interrupted)
+    monkeypatch.setattr(grid, "run_cases", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_grid(axes, out=tmp_path, progress=False)
     lines = (tmp_path / "cases.jsonl").read_text().splitlines()
@@ -87,11 +88,11 @@ def test_interrupted_grid_resumes_without_recomputing(tmp_path, monkeypatch):
         f.write('{"key": "abc", "metr')
     resumed = []
 
-    def counting(scenario):
-        resumed.append(scenario)
-        return real(scenario)
+    def counting(scenarios):
+        resumed.extend(scenarios)
+        return real(scenarios)
 
-    monkeypatch.setattr(grid, "run_case", counting)
+    monkeypatch.setattr(grid, "run_cases", counting)
     data = run_grid(axes, out=tmp_path, progress=False)
     assert len(resumed) == 6 - 4
     fresh = run_grid(axes, out=tmp_path / "fresh", progress=False)
@@ -101,6 +102,19 @@ def test_interrupted_grid_resumes_without_recomputing(tmp_path, monkeypatch):
     resumed.clear()
     run_grid(axes, {"speed": "50 mph"}, out=tmp_path, progress=False)
     assert len(resumed) == 6
+
+
+def test_distributed_grid_equals_the_in_process_grid(tmp_path):
+    axes = [Axis.parse("side=left,right"), Axis.parse("restitution=0.2,0.5,0.6")]
+    here = run_grid(axes, {"duration_after_contact": 1.0}, tmp_path / "here", progress=False)
+    there = run_grid(axes, {"duration_after_contact": 1.0}, tmp_path / "dask", progress=False,
+                     distributed=True, chunk=2)
+    for name in ("yaw_rate_index_rad_s", "peak_j_m_s", "n_episodes"):
+        np.testing.assert_array_equal(here[name].values, there[name].values)
+    assert list(there["side"].values) == ["left", "right"]
+    # mirrored sides give the mirrored index
+    index = there["yaw_rate_index_rad_s"].values
+    np.testing.assert_allclose(index[0], -index[1], atol=1e-12)
 
 
 def test_a_failed_case_is_recorded_and_the_study_goes_on(tmp_path):
@@ -168,8 +182,8 @@ def test_a_changed_vehicle_or_model_is_not_reused(tmp_path, monkeypatch):
     axes = [Axis.parse("restitution=0.2,0.5")]
     run_grid(axes, out=tmp_path, progress=False)
     calls = []
-    real = grid.run_case
-    monkeypatch.setattr(grid, "run_case", lambda s: calls.append(s) or real(s))
+    real = grid.run_cases
+    monkeypatch.setattr(grid, "run_cases", lambda s: calls.extend(s) or real(s))
     run_grid(axes, out=tmp_path, progress=False)
     assert calls == []
     grid.model_fingerprint.cache_clear()

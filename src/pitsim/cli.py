@@ -197,22 +197,34 @@ def study_grid(
     assignments: Annotated[list[str] | None, typer.Option(
         "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")] = None,
     out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-study"),
+    distributed: Annotated[bool, typer.Option(
+        "--distributed", help="run on a local dask cluster of --workers processes")] = False,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="run on a running dask scheduler, tcp://HOST:PORT")] = None,
+    workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
+    chunk: Annotated[int, typer.Option("--chunk", help="cases per dask task")] = 200,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
 ) -> None:
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
-    Writes results.zarr (xarray), results.csv and cases.jsonl."""
+    Writes results.zarr (xarray) and results.csv, with cases.jsonl (in this process) or
+    cases.zarr (dask) as the log of finished cases."""
     from pitsim.studies.grid import Axis, run_grid
 
     try:
         axes = [Axis.parse(v) for v in vary]
         base = dict(parse_assignment(a) for a in assignments or [])
-        dataset = run_grid(axes, base, out, progress=not quiet)
+        dataset = run_grid(axes, base, out, progress=not quiet, distributed=distributed,
+                           scheduler=scheduler, workers=workers, chunk=chunk)
     except ConfigError as exc:
         _fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished cases are kept in {out}/; run the same command "
+              "again to continue", file=sys.stderr)
+        raise typer.Exit(130) from None
     failed = int((dataset["error"].values != "").sum())
     if not quiet:
         console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
-                      "results.zarr, results.csv, cases.jsonl")
+                      "results.zarr, results.csv")
 
 
 @study_app.command("montecarlo")

@@ -25,7 +25,6 @@ import numpy as np
 
 from pitsim.config import ConfigError, Scenario, load_scenario, load_vehicle, parse_assignment
 from pitsim.metrics import Metrics
-from pitsim.simulate import SimulationError, simulate
 from pitsim.units import from_si
 
 CASES_FILE = "cases.jsonl"
@@ -115,12 +114,29 @@ def load_finished(out: Path) -> dict[str, dict]:
     return finished
 
 
-def run_case(scenario: Scenario) -> dict:
-    """Metrics of one case, or the reason it has none."""
-    try:
-        return {"metrics": simulate(scenario).metrics.as_dict(), "error": ""}
-    except (SimulationError, ConfigError) as exc:
-        return {"metrics": None, "error": str(exc)}
+GRID_BATCH = 32  # cases per batch call (and per log flush) when running in this process
+
+
+def run_cases(scenarios: list[Scenario]) -> list[dict]:
+    """Metrics of each case, or the reason it has none, on the batch path (all cores)."""
+    from pitsim.simulate import pack_scenario, simulate_rows
+
+    records: list[dict | None] = [None] * len(scenarios)
+    rows, where = [], []
+    for i, scenario in enumerate(scenarios):
+        try:
+            rows.append(pack_scenario(scenario))
+            where.append(i)
+        except ConfigError as exc:
+            records[i] = {"metrics": None, "error": str(exc)}
+    if rows:
+        batch = simulate_rows(np.stack(rows))
+        for j, i in enumerate(where):
+            if batch.status[j] == 0:
+                records[i] = {"metrics": batch.metrics(j).as_dict(), "error": ""}
+            else:
+                records[i] = {"metrics": None, "error": batch.error(j)}
+    return records
 
 
 def plan_grid(axes: list[Axis], base: dict) -> list[tuple[tuple[int, ...], Scenario]]:
@@ -141,26 +157,75 @@ def plan_grid(axes: list[Axis], base: dict) -> list[tuple[tuple[int, ...], Scena
 
 
 def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "study",
-             progress: bool = True):
+             progress: bool = True, distributed: bool = False, scheduler: str | None = None,
+             workers: int = 2, chunk: int = 200):
     """Run (or resume) a grid study; returns its xarray Dataset and writes it to ``out``:
-    ``results.zarr`` (the Dataset), ``results.csv`` (a row a case) and ``cases.jsonl``."""
+    ``results.zarr`` (the Dataset) and ``results.csv`` (a row a case).
+
+    In this process (default) the cases run on the batch path over all cores and are logged
+    to ``cases.jsonl`` as they finish. With ``distributed`` (a local dask cluster of
+    ``workers``) or a ``scheduler`` address they run as dask tasks of ``chunk`` cases into the
+    case store ``cases.zarr``. Either way a rerun into the same folder reuses the finished
+    cases."""
     out = Path(out)
     base = dict(base or {})
     cases = plan_grid(axes, base)
     out.mkdir(parents=True, exist_ok=True)
-    finished = load_finished(out)
-    todo = [(i, s) for i, s in cases if _case_key(s) not in finished]
-    with (out / CASES_FILE).open("a") as log, _progress(progress, len(cases)) as bar:
-        bar.advance(len(cases) - len(todo))
-        for _, scenario in todo:
-            record = {"key": _case_key(scenario), **run_case(scenario)}
-            log.write(json.dumps(record) + "\n")
-            log.flush()
-            finished[record["key"]] = record
-            bar.advance(1)
+    if distributed or scheduler:
+        finished = _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk)
+    else:
+        finished = load_finished(out)
+        todo = [s for _, s in cases if _case_key(s) not in finished]
+        with (out / CASES_FILE).open("a") as log, _progress(progress, len(cases)) as bar:
+            bar.advance(len(cases) - len(todo))
+            for start in range(0, len(todo), GRID_BATCH):
+                part = todo[start:start + GRID_BATCH]
+                for scenario, result in zip(part, run_cases(part), strict=True):
+                    record = {"key": _case_key(scenario), **result}
+                    log.write(json.dumps(record) + "\n")
+                    finished[record["key"]] = record
+                log.flush()
+                bar.advance(len(part))
     dataset = grid_dataset(axes, cases, finished, base)
     write_results(dataset, out)
     return dataset
+
+
+def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk):
+    """Run the grid's cases through the dask case runner; finished records by case key."""
+    import zarr
+
+    from pitsim.simulate import BatchResult
+    from pitsim.studies.montecarlo import open_store, run_store
+
+    spec = {"grid": [[a.key, [str(v) for v in a.values]] for a in axes],
+            "base": {k: str(v) for k, v in sorted(base.items())}, "chunk": chunk,
+            "model": model_fingerprint()}
+
+    def make_inputs():
+        inputs, choices = {}, {}
+        for axis in axes:
+            column = [getattr(s, axis.key) for _, s in cases]
+            if isinstance(column[0], str):
+                names = list(dict.fromkeys(column))
+                choices[axis.key] = names
+                column = [names.index(v) for v in column]
+            inputs[axis.key] = np.asarray(column, dtype=float)
+        return inputs, choices
+
+    store = out / "cases.zarr"
+    open_store(store, spec, make_inputs, chunk, resume=True)
+    run_store(store, base, chunk, scheduler, progress, workers)
+    group = zarr.open_group(str(store), mode="r")
+    batch = BatchResult(group["status"][:],
+                        np.column_stack([group[name][:] for name in METRIC_NAMES]))
+    finished = {}
+    for i, (_, scenario) in enumerate(cases):
+        ok = batch.status[i] == 0
+        finished[_case_key(scenario)] = {
+            "metrics": batch.metrics(i).as_dict() if ok else None,
+            "error": "" if ok else batch.error(i)}
+    return finished
 
 
 class _NoProgress:

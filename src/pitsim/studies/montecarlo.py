@@ -1,4 +1,8 @@
-"""Monte Carlo studies on dask.distributed, written case by case into a Zarr store.
+"""Monte Carlo studies, and the distributed case runner behind them and distributed grids.
+
+Cases live in a Zarr "case store": the inputs of every case (SI values of the varied keys,
+or choice indices for keys with named values), the metrics of every case and a done flag per
+chunk.
 
 The samples of all N cases are drawn up front from one seeded generator, so a study is
 reproducible from its seed whatever the chunking, the cluster or the interruptions. Cases run
@@ -125,39 +129,44 @@ def _spec(samples, base, n, seed, chunk):
             "chunk": chunk, "model": model_fingerprint()}
 
 
-def open_store(out: Path, samples, base, n, seed, chunk, resume: bool):
-    """Create the study's Zarr store, or reopen it for --resume (same study only)."""
+def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool):
+    """Create a case store (Zarr), or reopen it for --resume (the same study only).
+
+    make_inputs() -> (inputs {key: (n,) SI floats or choice indices}, choices {key: [str]})
+    is called only when the store is created.
+    """
     import zarr
 
-    path = out / STORE
-    spec = _spec(samples, base, n, seed, chunk)
     if path.exists():
         group = zarr.open_group(str(path), mode="r+")
         if not resume:
             raise ConfigError(f"{path} exists: add --resume to continue it, or choose another "
                               "--out")
         if json.loads(group.attrs["spec"]) != spec:
-            raise ConfigError(f"{path} holds a different study (samples, --set, n, seed, "
-                              "chunk size or model differ): choose another --out")
+            raise ConfigError(f"{path} holds a different study (its keys, values, --set, n, "
+                              "seed, chunk size or model differ): choose another --out")
         return group
-    out.mkdir(parents=True, exist_ok=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    inputs, choices = make_inputs()
+    n = len(next(iter(inputs.values())))
     group = zarr.open_group(str(path), mode="w")
     group.attrs["spec"] = json.dumps(spec)
-    n_chunks = math.ceil(n / chunk)
-    values = draw_samples(samples, n, seed)
-    for key, column in values.items():
-        group.create_array(f"input_{key}", data=column, chunks=(chunk,))
+    group.attrs["choices"] = json.dumps(choices)
+    group.attrs["keys"] = json.dumps(list(inputs))
+    for key, column in inputs.items():
+        group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"),
+                           chunks=(chunk,))
     for name in METRICS:
         group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8", fill_value=np.nan)
     group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1)
-    group.create_array("chunk_done", shape=(n_chunks,), chunks=(1,), dtype="bool",
+    group.create_array("chunk_done", shape=(math.ceil(n / chunk),), chunks=(1,), dtype="bool",
                        fill_value=False)
     return group
 
 
-def run_chunk(store: str, index: int, chunk: int, n: int, keys: list[str],
-              base: dict) -> int:
-    """One dask task: run cases [index*chunk, ...) and write them; returns the case count."""
+def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
+    """One dask task: run cases [index*chunk, ...) of a case store and write them; returns
+    the number of cases."""
     import numba
     import zarr
 
@@ -165,12 +174,18 @@ def run_chunk(store: str, index: int, chunk: int, n: int, keys: list[str],
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
     group = zarr.open_group(store, mode="r+")
+    keys = json.loads(group.attrs["keys"])
+    choices = json.loads(group.attrs["choices"])
+    n = group["status"].shape[0]
     lo, hi = index * chunk, min(n, (index + 1) * chunk)
     columns = {key: group[f"input_{key}"][lo:hi] for key in keys}
     rows = []
     for i in range(hi - lo):
         overrides = dict(base)
-        overrides.update({key: float(columns[key][i]) * _input_factor(key) for key in keys})
+        for key in keys:
+            value = columns[key][i]
+            overrides[key] = (choices[key][int(value)] if key in choices
+                              else float(value) * _input_factor(key))
         rows.append(pack_scenario(load_scenario(None, overrides)))
     batch = simulate_rows(np.stack(rows))
     for j, name in enumerate(METRICS):
@@ -186,14 +201,44 @@ def _input_factor(key: str) -> float:
     return from_si(1.0, unit.input, unit.si)
 
 
+def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
+              progress: bool = True, workers: int = 2) -> None:
+    """Run every chunk of a case store not yet done, one dask task per chunk, on the
+    scheduler at ``scheduler`` (tcp://HOST:PORT) or on a local cluster of ``workers``."""
+    import zarr
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    group = zarr.open_group(str(store), mode="r")
+    done = group["chunk_done"][:]
+    n = group["status"].shape[0]
+    pending = [int(i) for i in np.flatnonzero(~done)]
+    _warm_up()
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(run_chunk, str(store), i, chunk, base, pure=False,
+                                 retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
+                   for i in pending]
+        with _progress(progress, int(done.sum()), chunk, n) as bar:
+            for future in as_completed(futures):
+                bar.advance(future.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
                    base: dict | None = None, chunk: int = 1000, scheduler: str | None = None,
                    resume: bool = False, progress: bool = True, workers: int = 2) -> Path:
     """Run (or resume) a Monte Carlo study; returns the store path. ``scheduler``: the
     address of a running dask scheduler (tcp://HOST:PORT); None starts a local cluster of
     ``workers`` processes."""
-    from dask.distributed import Client, LocalCluster, as_completed
-
     if n < 1:
         raise ConfigError("--n must be at least 1")
     if chunk < 1:
@@ -203,33 +248,11 @@ def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
     if set(base) & {s.key for s in samples}:
         raise ConfigError("a key is both sampled and set")
     load_scenario(None, base)  # a bad --set fails here, before anything runs
-    group = open_store(out, samples, base, n, seed, chunk, resume)
-    done = group["chunk_done"][:]
-    pending = [int(i) for i in np.flatnonzero(~done)]
-    keys = [s.key for s in samples]
-    store = str(out / STORE)
-    _warm_up()
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    finished = int(done.sum())
-    try:
-        futures = [client.submit(run_chunk, store, i, chunk, n, keys, base, pure=False,
-                                 retries=3, key=f"pitsim-mc-{i}-{time.time_ns()}")
-                   for i in pending]
-        with _progress(progress, math.ceil(n / chunk), finished, chunk, n) as bar:
-            for future in as_completed(futures):
-                future.result()
-                bar.advance()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    return out / STORE
+    store = out / STORE
+    open_store(store, _spec(samples, base, n, seed, chunk),
+               lambda: (draw_samples(samples, n, seed), {}), chunk, resume)
+    run_store(store, base, chunk, scheduler, progress, workers)
+    return store
 
 
 def _warm_up() -> None:
@@ -242,9 +265,8 @@ def _warm_up() -> None:
 class _progress:
     """A progress bar in cases, with cases per second and the time left."""
 
-    def __init__(self, enabled, n_chunks, done_chunks, chunk, n):
+    def __init__(self, enabled, done_chunks, chunk, n):
         self.enabled = enabled
-        self.chunk = chunk
         self.n = n
         self.done = min(n, done_chunks * chunk)
         self.start_done = self.done
@@ -262,7 +284,7 @@ class _progress:
             self.progress = Progress(TextColumn("cases"), BarColumn(), MofNCompleteColumn(),
                                      TextColumn("{task.fields[rate]}"), TimeRemainingColumn())
             self.progress.__enter__()
-            self.task = self.progress.add_task("mc", total=self.n, completed=self.done,
+            self.task = self.progress.add_task("cases", total=self.n, completed=self.done,
                                                rate="")
         self.t0 = time.perf_counter()
         return self
@@ -272,8 +294,8 @@ class _progress:
             self.progress.__exit__(*exc)
         return False
 
-    def advance(self):
-        self.done = min(self.n, self.done + self.chunk)
+    def advance(self, cases):
+        self.done = min(self.n, self.done + cases)
         if self.enabled:
             rate = (self.done - self.start_done) / max(time.perf_counter() - self.t0, 1e-9)
             self.progress.update(self.task, completed=self.done, rate=f"{rate:.0f} cases/s")

@@ -13,6 +13,18 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.core.contact import outline_corners  # noqa: E402
 
+
+def save_figure(fig, out: Path, name: str, dpi: int = 130) -> list[Path]:
+    """Write a figure as out/name.png and out/name.svg, tightly cropped; close it."""
+    paths = []
+    for suffix in ("png", "svg"):
+        path = Path(out) / f"{name}.{suffix}"
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
 TARGET_COLOR = "#1f5fa8"
 PURSUER_COLOR = "#c0392b"
 CONTACT_COLOR = "#f39c12"

@@ -23,6 +23,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
+from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import Result, simulate  # noqa: E402
 
 MPH = 0.44704
@@ -108,7 +109,7 @@ def _trajectories(results: dict[str, Result], severity: str, number: int, out: P
         ax.autoscale_view()
     fig.suptitle(f"Fig. {number}: vehicle trajectories in a {severity} PIT at 50 mph "
                  "(outlines every 0.5 s from 1 s before contact)", fontsize=11)
-    return _save(fig, out, f"fig{number}_{severity}_trajectories")
+    return save_figure(fig, out, f"fig{number}_{severity}_trajectories")
 
 
 def _responses(results: dict[str, Result], severity: str, number: int, out: Path):
@@ -138,17 +139,7 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
         ax.set_xlabel("time [s] (dotted: first contact)")
     fig.suptitle(f"Fig. {number}: responses of the target in a {severity} PIT at 50 mph, "
                  "skilled driver, ESC on vs off", fontsize=11)
-    return _save(fig, out, f"fig{number}_{severity}_responses")
-
-
-def _save(fig, out: Path, name: str) -> list[Path]:
-    paths = []
-    for suffix in ("png", "svg"):
-        path = out / f"{name}.{suffix}"
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out, f"fig{number}_{severity}_responses")
 
 
 def esc_study(out: str | Path) -> dict:

@@ -25,6 +25,7 @@ import numpy as np
 
 from pitsim.config import ConfigError, Scenario, load_scenario, load_vehicle, parse_assignment
 from pitsim.metrics import Metrics
+from pitsim.progress import CasesProgress
 from pitsim.units import from_si
 
 CASES_FILE = "cases.jsonl"
@@ -176,8 +177,8 @@ def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "stud
     else:
         finished = load_finished(out)
         todo = [s for _, s in cases if _case_key(s) not in finished]
-        with (out / CASES_FILE).open("a") as log, _progress(progress, len(cases)) as bar:
-            bar.advance(len(cases) - len(todo))
+        with (out / CASES_FILE).open("a") as log, \
+                CasesProgress(len(cases), len(cases) - len(todo), progress) as bar:
             for start in range(0, len(todo), GRID_BATCH):
                 part = todo[start:start + GRID_BATCH]
                 for scenario, result in zip(part, run_cases(part), strict=True):
@@ -226,61 +227,6 @@ def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk
             "metrics": batch.metrics(i).as_dict() if ok else None,
             "error": "" if ok else batch.error(i)}
     return finished
-
-
-class _NoProgress:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def advance(self, n):
-        pass
-
-
-class _RichProgress:
-    def __init__(self, total):
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeRemainingColumn,
-        )
-
-        self.progress = Progress(TextColumn("cases"), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
-                                 transient=False)
-        self.total = total
-        self.done = 0
-        self.fresh = 0
-        self.start = None
-
-    def __enter__(self):
-        import time
-
-        self.progress.__enter__()
-        self.start = time.perf_counter()
-        self.task = self.progress.add_task("grid", total=self.total, rate="")
-        return self
-
-    def __exit__(self, *exc):
-        return self.progress.__exit__(*exc)
-
-    def advance(self, n):
-        import time
-
-        self.done += n
-        if self.start is not None and self.done > n:
-            self.fresh += n
-        elapsed = time.perf_counter() - self.start
-        rate = f"{self.fresh / elapsed:.0f} cases/s" if elapsed > 0 and self.fresh else ""
-        self.progress.update(self.task, completed=self.done, rate=rate)
-
-
-def _progress(enabled: bool, total: int):
-    return _RichProgress(total) if enabled else _NoProgress()
 
 
 def grid_dataset(axes, cases, finished, base):

@@ -25,6 +25,7 @@ import numpy as np
 
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
 from pitsim.metrics import Metrics
+from pitsim.progress import CasesProgress
 from pitsim.units import from_si, to_si
 
 METRICS = tuple(Metrics.__dataclass_fields__)
@@ -224,7 +225,7 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
         futures = [client.submit(run_chunk, str(store), i, chunk, base, pure=False,
                                  retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
                    for i in pending]
-        with _progress(progress, int(done.sum()), chunk, n) as bar:
+        with CasesProgress(n, int(done.sum()) * chunk, progress) as bar:
             for future in as_completed(futures):
                 bar.advance(future.result())
     finally:
@@ -260,45 +261,6 @@ def _warm_up() -> None:
     from pitsim.simulate import pack_scenario, simulate_rows
 
     simulate_rows(np.stack([pack_scenario(Scenario(duration_after_contact=0.2))]))
-
-
-class _progress:
-    """A progress bar in cases, with cases per second and the time left."""
-
-    def __init__(self, enabled, done_chunks, chunk, n):
-        self.enabled = enabled
-        self.n = n
-        self.done = min(n, done_chunks * chunk)
-        self.start_done = self.done
-
-    def __enter__(self):
-        if self.enabled:
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeRemainingColumn,
-            )
-
-            self.progress = Progress(TextColumn("cases"), BarColumn(), MofNCompleteColumn(),
-                                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn())
-            self.progress.__enter__()
-            self.task = self.progress.add_task("cases", total=self.n, completed=self.done,
-                                               rate="")
-        self.t0 = time.perf_counter()
-        return self
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.progress.__exit__(*exc)
-        return False
-
-    def advance(self, cases):
-        self.done = min(self.n, self.done + cases)
-        if self.enabled:
-            rate = (self.done - self.start_done) / max(time.perf_counter() - self.t0, 1e-9)
-            self.progress.update(self.task, completed=self.done, rate=f"{rate:.0f} cases/s")
 
 
 # --- statistics and plots ----------------------------------------------------------------

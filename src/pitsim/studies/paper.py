@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
+from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
 from pitsim.studies.grid import Axis, run_grid  # noqa: E402
 
@@ -49,16 +50,6 @@ PARAMETER_FIGURES = (
 RATE_COLORS = ("#4c72b0", "#55a868", "#c44e52", "#8172b2")
 
 
-def _save(fig, out: Path, name: str) -> list[Path]:
-    paths = []
-    for suffix in ("png", "svg"):
-        path = out / f"{name}.{suffix}"
-        fig.savefig(path, dpi=130, bbox_inches="tight")
-        paths.append(path)
-    plt.close(fig)
-    return paths
-
-
 def parameter_figure(spec: ParameterFigure, out: Path, progress: bool = True):
     """Run the grid of one of Figs. 6-8 (resumable, in out/figN) and plot it."""
     axes = [Axis(spec.key, spec.values),
@@ -77,7 +68,7 @@ def parameter_figure(spec: ParameterFigure, out: Path, progress: bool = True):
     ax.grid(alpha=0.3)
     ax.legend(title="steering-wheel rate", fontsize=8, title_fontsize=8)
     ax.set_ylim(bottom=0)
-    paths = _save(fig, out, f"fig{spec.number}")
+    paths = save_figure(fig, out, f"fig{spec.number}")
     return data, index, paths
 
 
@@ -101,7 +92,7 @@ def speed_figure(out: Path):
     axes[-1].set_xlim(1.5, max(r.time[-1] for r in results.values()))
     fig.suptitle("Fig. 9: influence of speed on the target's response (contacts shaded)",
                  fontsize=10)
-    paths = _save(fig, out, "fig9")
+    paths = save_figure(fig, out, "fig9")
     with (out / "fig9_timeseries.csv").open("w", newline="") as stream:
         w = csv.writer(stream)
         w.writerow(["speed_mph", "time_s", "target_yaw_rate_rad_s", "target_vy_m_s", "J_m_s"])

@@ -88,6 +88,22 @@ def test_statistics_and_confidence_intervals(reference, tmp_path):
     assert wilson_interval(50, 100) == pytest.approx((0.4038, 0.5962), abs=1e-4)
 
 
+def test_time_series_only_when_asked_for(tmp_path):
+    import csv
+
+    from pitsim.studies.montecarlo import write_case_timeseries
+
+    store = run_montecarlo(samples(), 40, 7, tmp_path, FAST, chunk=20, progress=False)
+    assert not (tmp_path / "timeseries").exists()
+    paths = write_case_timeseries(store, FAST, 2, tmp_path)
+    assert [p.name for p in paths] == ["case_000000.csv", "case_000001.csv"]
+    with paths[1].open() as stream:
+        rows = list(csv.DictReader(stream))
+    group = zarr.open_group(str(store), mode="r")
+    final_heading = float(rows[-1]["target_heading_rad"]) - float(rows[0]["target_heading_rad"])
+    assert final_heading == pytest.approx(group["heading_change_rad"][1], abs=1e-6)
+
+
 def cli(*args):
     return [sys.executable, "-m", "pitsim.cli", "study", "montecarlo",
             *sum((["--sample", s] for s in SAMPLES), []), "--n", "600", "--seed", "7",

@@ -250,6 +250,9 @@ def study_montecarlo(
     risk_map: Annotated[str | None, typer.Option(
         "--risk-map", metavar="KEY1,KEY2", help="two sampled keys for the risk map "
                                                 "(default: the first two)")] = None,
+    timeseries: Annotated[int, typer.Option(
+        "--timeseries", metavar="N",
+        help="also write the full time series of the first N cases (DIR/timeseries/)")] = 0,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar or table")] = False,
 ) -> None:
     """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
@@ -259,6 +262,7 @@ def study_montecarlo(
         plot_montecarlo,
         run_montecarlo,
         statistics,
+        write_case_timeseries,
     )
 
     try:
@@ -283,6 +287,8 @@ def study_montecarlo(
     stats = statistics(store, j_threshold)
     _write_json(out / "statistics.json", stats)
     plot_montecarlo(store, out, chosen)
+    if timeseries > 0:
+        write_case_timeseries(store, base, timeseries, out)
     if quiet:
         return
     p = stats["p_spin_out"]

@@ -366,3 +366,37 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
 def _unit_label(key: str) -> str:
     unit = _unit_of(Scenario.model_fields[key])
     return "-" if unit.input == "dimensionless" else unit.input
+
+
+def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | Path
+                          ) -> list[Path]:
+    """Full time series of the first ``count`` cases of a case store, re-simulated one by one
+    (the Monte Carlo itself keeps only metrics): ``out/timeseries/case_NNNNNN.csv``."""
+    import csv
+
+    import zarr
+
+    from pitsim.simulate import simulate
+
+    group = zarr.open_group(str(store), mode="r")
+    keys = json.loads(group.attrs["keys"])
+    choices = json.loads(group.attrs["choices"])
+    folder = Path(out) / "timeseries"
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    n = group["status"].shape[0]
+    for i in range(min(count, n)):
+        overrides = dict(base)
+        for key in keys:
+            value = group[f"input_{key}"][i]
+            overrides[key] = (choices[key][int(value)] if key in choices
+                              else float(value) * _input_factor(key))
+        columns = simulate(load_scenario(None, overrides)).timeseries()
+        path = folder / f"case_{i:06d}.csv"
+        with path.open("w", newline="") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(columns)
+            for row in zip(*columns.values(), strict=True):
+                writer.writerow(f"{v:.9g}" for v in row)
+        paths.append(path)
+    return paths

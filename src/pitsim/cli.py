@@ -307,7 +307,7 @@ def figures(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-figures"),
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars")] = False,
 ) -> None:
-    """Regenerate the paper's Figs. 6-9 (PNG and SVG, with the data behind them)."""
+    """Regenerate the paper's figures 6-9 (PNG and SVG, with the data behind them)."""
     from pitsim.studies.paper import paper_figures
 
     made = paper_figures(out, progress=not quiet)
@@ -322,7 +322,7 @@ def esc(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-esc"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
-    """The ESC study of Figs. 10-13: a mild and a severe PIT at 50 mph, target ESC on and
+    """The ESC study of figures 10-13: a mild and a severe PIT at 50 mph, target ESC on and
     off, skilled driver. Writes the figures and esc_summary.json."""
     from pitsim.studies.esc import esc_study
 

@@ -79,10 +79,6 @@ class ModelOptions(NamedTuple):
     impact_tire_law: int  # LINEAR_INCREMENT or SATURATED (impact.py)
 
 
-def total_mass(params: VehicleParams) -> float:
-    """M = m_R + m_NR [kg]."""
-    return params.mass_rolling + params.mass_nonrolling
-
 
 class EscParams(NamedTuple):
     """Yaw-stability controller (ESC) of the target (pitsim/esc/*.toml gives the values)."""

@@ -113,6 +113,8 @@ def run(
         "--set", metavar="KEY=VALUE", help="override a scenario key (repeatable)")] = None,
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-out"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+    animate: Annotated[bool, typer.Option(
+        "--animate", help="also write animation.gif (a top view played at half speed)")] = False,
 ) -> None:
     """Simulate one PIT maneuver; write summary.json, timeseries.csv, trajectory.png and
     states.png into --out."""
@@ -136,6 +138,10 @@ def run(
     _write_csv(out / "timeseries.csv", result.timeseries())
     _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
     _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+    if animate:
+        from pitsim.animate import animate_run
+
+        _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
     if not quiet:
         console.print(_summary_table(result))
         console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")

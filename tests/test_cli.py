@@ -146,3 +146,16 @@ def test_impact_file_with_bad_restitution(tmp_path):
     bad = tmp_path / "impact.toml"
     bad.write_text(text.replace("restitution = 0.45", "restitution = -0.1"))
     one_clear_error(pitsim("impact", bad), "restitution", "between 0 and 1")
+
+
+def test_collision_solve_that_cannot_converge_is_a_clear_error(tmp_path):
+    """The paper's slip form divides by vx: with the target at rest the solve cannot converge,
+    and the user is told so, in one line, instead of getting NaNs."""
+    text = (ROOT / "examples" / "impact.toml").read_text()
+    text = text.replace('collision_model = "consistent"   # or "paper_literal"',
+                        'collision_model = "consistent"\nslip_model = "paper"')
+    text = text.replace("vx = 17.88                  # m/s (40 mph, as the paper rounds it)",
+                        "vx = 0.0")
+    bad = tmp_path / "impact.toml"
+    bad.write_text(text)
+    one_clear_error(pitsim("impact", bad), "did not converge")

@@ -2,4 +2,7 @@
 
 from numba import njit
 
-jit = njit(cache=True, nogil=True)
+# error_model="numpy": a division by zero gives inf/NaN (which the engine and the collision
+# solve detect and report) instead of raising ZeroDivisionError deep inside the core
+JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+jit = njit(**JIT_OPTIONS)

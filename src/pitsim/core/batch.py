@@ -4,6 +4,7 @@ run, over rows of packed inputs (the packing is defined here only)."""
 import numpy as np
 from numba import njit, prange
 
+from pitsim.core._jit import JIT_OPTIONS
 from pitsim.core.engine import ManeuverParams, run_maneuver
 from pitsim.core.measures import RunSummary, run_summary
 from pitsim.core.types import (
@@ -28,7 +29,7 @@ def pack_case(maneuver, coefficients, target, pursuer, options, esc, driver) -> 
     return row
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT_OPTIONS)
 def _vehicle(r, o):
     return VehicleParams(r[o], r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5], r[o + 6],
                          r[o + 7], r[o + 8], r[o + 9], r[o + 10], r[o + 11], r[o + 12],
@@ -36,7 +37,7 @@ def _vehicle(r, o):
                          r[o + 19], r[o + 20], r[o + 21])
 
 
-@njit(cache=True, nogil=True)
+@njit(**JIT_OPTIONS)
 def unpack_case(r):
     """The core inputs of a packed row, with the types of a single run."""
     maneuver = ManeuverParams(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], int(r[8]), r[9],
@@ -58,7 +59,7 @@ def unpack_case(r):
     return maneuver, coefficients, target, pursuer, options, esc, driver
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(parallel=True, **JIT_OPTIONS)
 def run_batch(rows):
     """Run every packed case; returns (status (n,), summaries (n, N_SUMMARY)), a summary row
     being a RunSummary (NaN where the status is not OK)."""

@@ -207,7 +207,7 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         max_time_to_contact=scenario.max_time_to_contact, max_contacts=MAX_CONTACTS,
         recontact_duration=scenario.resolved_recontact_duration(),
         recontact_damping_ratio=compliant_damping_ratio(scenario.restitution),
-        sliding_speed=0.05)
+        sliding_speed=0.05, control_period=max(scenario.control_period, scenario.time_step))
     coefficients = ImpactCoefficients(scenario.restitution, scenario.tangential_ratio,
                                       scenario.collision_duration)
     options = ModelOptions(

@@ -140,6 +140,7 @@ class ManeuverParams(NamedTuple):
     recontact_duration: float  # duration of an isolated compliant contact [s]
     recontact_damping_ratio: float  # zeta of the compliant contact (impact.compliant_damping_ratio)
     sliding_speed: float  # regularisation of the compliant contact's friction [m/s]
+    control_period: float  # the target's ESC and driver update at this period [s]
 
 
 class RunOutput(NamedTuple):
@@ -592,6 +593,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     target_steer = 0.0
     pressures = NO_BRAKING
     gap_now = gap
+    next_control = t
     while t < t_end - 1e-12 and k < n_max - 2:
         h = min(dt, t_end - t)
         # no contact force is possible in this step if the outlines cannot close the gap
@@ -599,21 +601,25 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         if gap_now + crush > 2.0 * h * _closing_speed_bound(y, target_params, pursuer_params) \
                 + 1e-3:
             step_crush = -1.0
-        # the target's driver and ESC: discrete controllers, held over the step
-        j = max(0, np.searchsorted(out.time[: k + 1], t - driver.reaction_delay) - 1)
-        delayed = VehicleState(out.target[j, 0], out.target[j, 1], out.target[j, 2],
-                               out.target[j, 3], out.target[j, 4], out.target[j, 5],
-                               out.target[j, 6], out.target[j, 7])
-        target_steer = driver_steering(delayed, 0.0, 0.0, target_steer, target_params, driver,
-                                       h)
-        target, _ = _unpack(y)
-        moment = esc_yaw_moment(target.vx, target.vy, target.yaw_rate, target_steer,
-                                target_params, esc, options.road_friction)
-        command = esc_pressure_command(moment, target.yaw_rate, target_params, esc)
-        pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, h),
-                     rate_limited(pressures[1], command[1], esc.pressure_rate, h),
-                     rate_limited(pressures[2], command[2], esc.pressure_rate, h),
-                     rate_limited(pressures[3], command[3], esc.pressure_rate, h))
+        # the target's driver and ESC: discrete controllers at control_period, held between
+        if t >= next_control - 1e-12:
+            period = scenario.control_period
+            next_control += period
+            j = max(0, np.searchsorted(out.time[: k + 1], t - driver.reaction_delay + 1e-12)
+                    - 1)
+            delayed = VehicleState(out.target[j, 0], out.target[j, 1], out.target[j, 2],
+                                   out.target[j, 3], out.target[j, 4], out.target[j, 5],
+                                   out.target[j, 6], out.target[j, 7])
+            target_steer = driver_steering(delayed, 0.0, 0.0, target_steer, target_params,
+                                           driver, period)
+            target, _ = _unpack(y)
+            moment = esc_yaw_moment(target.vx, target.vy, target.yaw_rate, target_steer,
+                                    target_params, esc, options.road_friction)
+            command = esc_pressure_command(moment, target.yaw_rate, target_params, esc)
+            pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, period),
+                         rate_limited(pressures[1], command[1], esc.pressure_rate, period),
+                         rate_limited(pressures[2], command[2], esc.pressure_rate, period),
+                         rate_limited(pressures[3], command[3], esc.pressure_rate, period))
         y = _pair_rk4(y, t, h, step_crush, scenario, coefficients, target_params,
                       pursuer_params, options, hold_time, target_steer, pressures)
         t = t + h
@@ -705,10 +711,10 @@ class OpenLoopOutput(NamedTuple):
 
 @jit
 def run_open_loop(initial, steering_time, steering_wheel_angle, duration, time_step, params,
-                  options, esc):
+                  options, esc, control_period):
     """Integrate one car's 4-DOF model (Eqs. 3-6 with braking) under a steering-wheel angle
-    table [s], [rad] (linear between points) and its ESC, by RK4 with the controller held
-    over each step. initial: VehicleState."""
+    table [s], [rad] (linear between points) and its ESC, by RK4; the ESC updates every
+    control_period [s] and holds its pressures between. initial: VehicleState."""
     n = int(duration / time_step) + 1
     time = np.zeros(n)
     states = np.zeros((n, 8))
@@ -718,17 +724,21 @@ def run_open_loop(initial, steering_time, steering_wheel_angle, duration, time_s
     for i in range(8):
         y[i] = initial[i]
     pressures = NO_BRAKING
+    next_control = 0.0
     for k in range(n):
         t = k * time_step
         delta = np.interp(t, steering_time, steering_wheel_angle) / params.steering_ratio
-        state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
-        moment = esc_yaw_moment(state.vx, state.vy, state.yaw_rate, delta, params, esc,
-                                options.road_friction)
-        command = esc_pressure_command(moment, state.yaw_rate, params, esc)
-        pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, time_step),
-                     rate_limited(pressures[1], command[1], esc.pressure_rate, time_step),
-                     rate_limited(pressures[2], command[2], esc.pressure_rate, time_step),
-                     rate_limited(pressures[3], command[3], esc.pressure_rate, time_step))
+        if t >= next_control - 1e-12:
+            next_control += control_period
+            state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
+            moment = esc_yaw_moment(state.vx, state.vy, state.yaw_rate, delta, params, esc,
+                                    options.road_friction)
+            command = esc_pressure_command(moment, state.yaw_rate, params, esc)
+            pressures = (
+                rate_limited(pressures[0], command[0], esc.pressure_rate, control_period),
+                rate_limited(pressures[1], command[1], esc.pressure_rate, control_period),
+                rate_limited(pressures[2], command[2], esc.pressure_rate, control_period),
+                rate_limited(pressures[3], command[3], esc.pressure_rate, control_period))
         time[k] = t
         steer[k] = delta
         for i in range(8):

@@ -197,7 +197,8 @@ def sine_with_dwell_test(amplitude: float, esc: str, vehicle: str = "big_sedan",
     t_table, angle, completion = sine_with_dwell(amplitude)
     run = run_open_loop(VehicleState(0.0, 0.0, 0.0, SWD_SPEED, 0.0, 0.0, 0.0, 0.0), t_table,
                         angle, completion + 3.0, 1e-3, params,
-                        ModelOptions(road_friction, 0, 0, 0), controller)
+                        ModelOptions(road_friction, 0, 0, 0), controller,
+                        Scenario.model_fields["control_period"].default)
     r = run.state[:, 5]
     first_peak = float(np.max(np.abs(r[run.time < SWD_START + 0.75 / SWD_FREQUENCY])))
     scale = first_peak if first_peak > 0 else 1.0  # no steering: ratios are zero

@@ -175,6 +175,18 @@ def kinetic_energy(p, vx, vy, r, q):
     return 0.5 * mass * vx * vx + 0.5 * v @ m3 @ v
 
 
+def energy_before_after(params, target, pursuer, res):
+    """Kinetic energy of both cars before and after an impact result [J]."""
+    before = (kinetic_energy(params, target.vx, target.vy, target.yaw_rate, target.roll_rate)
+              + kinetic_energy(params, pursuer.vx, pursuer.vy, pursuer.yaw_rate,
+                               pursuer.roll_rate))
+    after = (kinetic_energy(params, res.target_vx, res.target_vy, res.target_yaw_rate,
+                            res.target_roll_rate)
+             + kinetic_energy(params, res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate,
+                              res.pursuer_roll_rate))
+    return before, after
+
+
 @given(any_impact)
 def test_impulsive_limit_creates_no_energy(sedan_params, c):
     """e <= 1, friction against the sliding, ratio limited by the energy loss (Brach 1989):
@@ -184,12 +196,7 @@ def test_impulsive_limit_creates_no_energy(sedan_params, c):
         return
     res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
                        (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
-    before = (kinetic_energy(sedan_params, target.vx, target.vy, target.yaw_rate, 0.0)
-              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0.0))
-    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
-                            res.target_roll_rate)
-             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
-                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    before, after = energy_before_after(sedan_params, target, pursuer, res)
     assert after <= before + 1e-6  # [J]
 
 
@@ -204,12 +211,7 @@ def test_energy_limit_of_the_impulse_ratio(sedan_params):
     res = solve_impact(target, pursuer, g, ImpactCoefficients(c["e"], c["mu"], 0.0),
                        (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
     assert res.converged
-    before = (kinetic_energy(sedan_params, target.vx, target.vy, target.yaw_rate, 0.0)
-              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0.0))
-    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
-                            res.target_roll_rate)
-             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
-                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    before, after = energy_before_after(sedan_params, target, pursuer, res)
     assert after <= before and after > before - 1.0  # [J]: at the bound, no energy made
     pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
     pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
@@ -223,12 +225,7 @@ def test_elastic_frictionless_impulse_conserves_energy(sedan_params):
     target, pursuer, g, _ = pit_case(c)
     res = solve_impact(target, pursuer, g, ImpactCoefficients(1.0, 0.0, 0.0),
                        (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
-    before = (kinetic_energy(sedan_params, target.vx, 0, 0, 0)
-              + kinetic_energy(sedan_params, pursuer.vx, pursuer.vy, pursuer.yaw_rate, 0))
-    after = (kinetic_energy(sedan_params, res.target_vx, res.target_vy, res.target_yaw_rate,
-                            res.target_roll_rate)
-             + kinetic_energy(sedan_params, res.pursuer_vx, res.pursuer_vy,
-                              res.pursuer_yaw_rate, res.pursuer_roll_rate))
+    before, after = energy_before_after(sedan_params, target, pursuer, res)
     assert abs(after - before) < 1e-6 * before
 
 

@@ -31,6 +31,9 @@ def _keys_epilog() -> str:
     return "\n\n".join(lines)
 
 
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")]
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Vehicle dynamics of the Precision Immobilization Technique (PIT).")
 
@@ -109,8 +112,7 @@ def _summary_table(result) -> Table:
 def run(
     scenario: Annotated[Path | None, typer.Argument(
         help="scenario TOML file; omitted: the paper's nominal case")] = None,
-    assignments: Annotated[list[str] | None, typer.Option(
-        "--set", metavar="KEY=VALUE", help="override a scenario key (repeatable)")] = None,
+    assignments: SetOption = None,
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-out"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
     animate: Annotated[bool, typer.Option(
@@ -200,8 +202,7 @@ def study_grid(
         "--vary", metavar="KEY=V1,V2,...",
         help="a varied scenario key (1 to 3 of them); a unit on the last value applies to "
              "all, e.g. steering_rate=100,180,260,340deg/s")],
-    assignments: Annotated[list[str] | None, typer.Option(
-        "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")] = None,
+    assignments: SetOption = None,
     out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-study"),
     distributed: Annotated[bool, typer.Option(
         "--distributed", help="run on a local dask cluster of --workers processes")] = False,
@@ -241,8 +242,7 @@ def study_montecarlo(
              "triangular(low,mode,high), in the key's unit (repeatable)")],
     n: Annotated[int, typer.Option("--n", help="number of cases")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="random seed")] = 1,
-    assignments: Annotated[list[str] | None, typer.Option(
-        "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")] = None,
+    assignments: SetOption = None,
     out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-mc"),
     chunk: Annotated[int, typer.Option("--chunk", help="cases per task")] = 1000,
     scheduler: Annotated[str | None, typer.Option(

@@ -66,7 +66,6 @@ STATUS_NOT_FINITE = 3  # a state became NaN or infinite
 STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
-CLOSING_TOLERANCE = 1e-6  # [m/s], normal approach speed below which a touch is not a contact
 
 class ContactRow(NamedTuple):
     """One impulse of the contact table (SI units, body frames; all floats for the array)."""
@@ -273,9 +272,9 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 
 @jit
 def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, target_params,
-                      pursuer_params, options, hold_time, target_steer, pressures):
+                      pursuer_params, options, contact_time, target_steer, pressures):
     """Both cars' 4-DOF derivatives (VehicleStates); crush < 0: no contact in this step."""
-    steer = _pursuer_steer(time, scenario, pursuer_params, hold_time)
+    steer = _pursuer_steer(time, scenario, pursuer_params, contact_time)
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
         fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
@@ -328,20 +327,20 @@ def _rk4_sum(s, k1, k2, k3, k4, h):
 
 @jit
 def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_params, options,
-              hold_time, target_steer, pressures):
+              contact_time, target_steer, pressures):
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; the
     target's steering and brake pressures are held over the step (discrete controllers)."""
     t0, p0 = _unpack(y)
     a1, b1 = _pair_derivatives(t0, p0, time, crush, scenario, coefficients, target_params,
-                               pursuer_params, options, hold_time, target_steer, pressures)
+                               pursuer_params, options, contact_time, target_steer, pressures)
     a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), time + 0.5 * h,
                                crush, scenario, coefficients, target_params, pursuer_params,
-                               options, hold_time, target_steer, pressures)
+                               options, contact_time, target_steer, pressures)
     a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), time + 0.5 * h,
                                crush, scenario, coefficients, target_params, pursuer_params,
-                               options, hold_time, target_steer, pressures)
+                               options, contact_time, target_steer, pressures)
     a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), time + h, crush, scenario,
-                               coefficients, target_params, pursuer_params, options, hold_time,
+                               coefficients, target_params, pursuer_params, options, contact_time,
                                target_steer, pressures)
     return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
 
@@ -515,12 +514,12 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     pursuer_point_X = z[0] + cos(psi) * pursuer_point_x - sin(psi) * pursuer_point_y
     shift = speed * t_first + target_point_x - pursuer_point_X
 
-    hold_time = t_first
+    contact_time = t_first
     y = np.zeros(16)
     for i in range(n_pre):
         zi = pre_z[i]
         ti = pre_t[i]
-        steer = _pursuer_steer(ti, scenario, pursuer_params, hold_time)
+        steer = _pursuer_steer(ti, scenario, pursuer_params, contact_time)
         dvy, _ = bicycle_derivatives(speed, zi[3], zi[4], steer, pursuer_params,
                                      options.road_friction, options.slip_model)
         roll = quasi_static_roll(dvy + speed * zi[4], pursuer_params)
@@ -539,8 +538,8 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     closing, _ = _relative_point_velocity(y, target.X + target_point_x,
                                           target.Y - side * target_params.half_width,
                                           0.0, side)
-    steering = (0.0, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time),
-                _pursuer_steer(t + coefficients.duration, scenario, pursuer_params, hold_time))
+    steering = (0.0, 0.0, _pursuer_steer(t, scenario, pursuer_params, contact_time),
+                _pursuer_steer(t + coefficients.duration, scenario, pursuer_params, contact_time))
     res = solve_impact(target, pursuer, geometry, coefficients, steering, target_params,
                        pursuer_params, options)
     duration = coefficients.duration
@@ -565,14 +564,14 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         gap, _, _, _, _ = _outline_contact_of(yj, target_params, pursuer_params)
         k += 1
         _record(out, k, t + j * dt, yj, 0.0,
-                _pursuer_steer(t + j * dt, scenario, pursuer_params, hold_time), gap,
+                _pursuer_steer(t + j * dt, scenario, pursuer_params, contact_time), gap,
                 half_sine_force(normal_impulse, duration, j * dt), NO_BRAKING)
         j += 1
     t = t + duration
     y = y_post
     gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
     k += 1
-    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, 0.0,
+    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, 0.0,
             NO_BRAKING)
     crush = max(0.0, -gap)
 
@@ -621,7 +620,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
                          rate_limited(pressures[2], command[2], esc.pressure_rate, period),
                          rate_limited(pressures[3], command[3], esc.pressure_rate, period))
         y = _pair_rk4(y, t, h, step_crush, scenario, coefficients, target_params,
-                      pursuer_params, options, hold_time, target_steer, pressures)
+                      pursuer_params, options, contact_time, target_steer, pressures)
         t = t + h
         for i in range(16):
             if not isfinite(y[i]):
@@ -631,7 +630,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         gap_now = gap
         k += 1
         _record(out, k, t, y, target_steer,
-                _pursuer_steer(t, scenario, pursuer_params, hold_time), gap, fn, pressures)
+                _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, fn, pressures)
         if gap + crush > scenario.separation_distance:
             separated = True
         if fn > 0.0 and not active:

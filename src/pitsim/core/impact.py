@@ -414,9 +414,6 @@ def half_sine_force(impulse, duration, time):
     return pi * impulse / (2.0 * duration) * sin(pi * time / duration)
 
 
-MIN_COMPLIANT_RESTITUTION = float(np.exp(-2.0))  # the most a no-pull dashpot can dissipate
-
-
 @jit
 def compliant_damping_ratio(restitution):
     """Damping ratio zeta [-] of the no-pull linear spring-dashpot with restitution e [-].

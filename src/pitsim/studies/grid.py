@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, load_scenario, load_vehicle, parse_assignment
+from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
 from pitsim.metrics import Metrics
 from pitsim.progress import CasesProgress
 from pitsim.units import from_si
@@ -79,9 +79,11 @@ def model_fingerprint() -> str:
     return digest.hexdigest()
 
 
-@lru_cache(maxsize=64)
 def _vehicle_record(name_or_path: str) -> str:
-    return json.dumps(load_vehicle(name_or_path).model_dump(mode="json"), sort_keys=True)
+    from pitsim.simulate import _cached_vehicle
+
+    vehicle = _cached_vehicle(name_or_path, "vehicle")
+    return json.dumps(vehicle.model_dump(mode="json"), sort_keys=True)
 
 
 def _case_key(scenario: Scenario) -> str:
@@ -93,10 +95,6 @@ def _case_key(scenario: Scenario) -> str:
         "model": model_fingerprint(),
     }, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
-
-
-def _coordinate(scenario: Scenario, key: str) -> Any:
-    return getattr(scenario, key)
 
 
 def load_finished(out: Path) -> dict[str, dict]:
@@ -239,7 +237,7 @@ def grid_dataset(axes, cases, finished, base):
     coords: dict[str, list] = {a.key: [None] * len(a.values) for a in axes}
     for index, scenario in cases:
         for axis, i in zip(axes, index, strict=True):
-            coords[axis.key][i] = _coordinate(scenario, axis.key)
+            coords[axis.key][i] = getattr(scenario, axis.key)
         record = finished[_case_key(scenario)]
         if record["metrics"] is None:
             errors[index] = record["error"]

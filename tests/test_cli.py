@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def pitsim(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "pitsim.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "pitsim", *map(str, args)],
                           capture_output=True, text=True, cwd=cwd, timeout=600)
 
 

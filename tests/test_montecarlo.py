@@ -105,7 +105,7 @@ def test_time_series_only_when_asked_for(tmp_path):
 
 
 def cli(*args):
-    return [sys.executable, "-m", "pitsim.cli", "study", "montecarlo",
+    return [sys.executable, "-m", "pitsim", "study", "montecarlo",
             *sum((["--sample", s] for s in SAMPLES), []), "--n", "600", "--seed", "7",
             "--chunk", "50", "--set", "duration_after_contact=1.0", "--set", "time_step=0.004",
             "--quiet", *args]

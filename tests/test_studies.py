@@ -165,13 +165,13 @@ def test_cli_study_grid(tmp_path):
     import sys
 
     proc = subprocess.run(
-        [sys.executable, "-m", "pitsim.cli", "study", "grid", "--vary",
+        [sys.executable, "-m", "pitsim", "study", "grid", "--vary",
          "steering_rate=180,340deg/s", "--set", "speed='50 mph'", "--out", str(tmp_path),
          "--quiet"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     records = [json.loads(line) for line in (tmp_path / "cases.jsonl").read_text().splitlines()]
     assert len(records) == 2 and all(r["error"] == "" for r in records)
-    bad = subprocess.run([sys.executable, "-m", "pitsim.cli", "study", "grid", "--vary",
+    bad = subprocess.run([sys.executable, "-m", "pitsim", "study", "grid", "--vary",
                           "restitution=0.2,7", "--out", str(tmp_path / "b")],
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "between 0 and 1" in bad.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import os
 import sys
@@ -42,6 +43,21 @@ def _fail(message: str, code: int = 2) -> None:
     for line in str(message).splitlines():
         print(f"error: {line}", file=sys.stderr)  # unwrapped: one problem, one line
     raise typer.Exit(code)
+
+
+_INTERRUPTED = 130  # the exit code shells expect after Ctrl-C
+_announced = False
+
+
+def _interrupted(message: str) -> None:
+    """End a study cut short by Ctrl-C: one line saying what is kept, exit code 130, and
+    none of the shutdown noise of the libraries below (dask, zarr's asyncio loop)."""
+    global _announced
+    for name in ("distributed", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    print(f"interrupted: {message}", file=sys.stderr)
+    _announced = True
+    raise typer.Exit(_INTERRUPTED)
 
 
 def _write_atomic(path: Path, writer) -> None:
@@ -225,9 +241,8 @@ def study_grid(
     except ConfigError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
-        print(f"interrupted: the finished cases are kept in {out}/; run the same command "
-              "again to continue", file=sys.stderr)
-        raise typer.Exit(130) from None
+        _interrupted(f"the finished cases are kept in {out}/; run the same command again "
+                     "to continue")
     failed = int((dataset["error"].values != "").sum())
     if not quiet:
         console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
@@ -284,17 +299,16 @@ def study_montecarlo(
             chosen = tuple(keys[:2]) if len(keys) >= 2 else None
         store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
                                progress=not quiet, workers=workers)
+        stats = statistics(store, j_threshold)  # --resume of a finished store redoes these
+        _write_json(out / "statistics.json", stats)
+        plot_montecarlo(store, out, chosen)
+        if timeseries > 0:
+            write_case_timeseries(store, base, timeseries, out)
     except ConfigError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
-        print(f"interrupted: the finished cases are kept in {out}/results.zarr; continue with "
-              "the same command and --resume", file=sys.stderr)
-        raise typer.Exit(130) from None
-    stats = statistics(store, j_threshold)
-    _write_json(out / "statistics.json", stats)
-    plot_montecarlo(store, out, chosen)
-    if timeseries > 0:
-        write_case_timeseries(store, base, timeseries, out)
+        _interrupted(f"the finished cases are kept in {out}/results.zarr; continue with the "
+                     "same command and --resume")
     if quiet:
         return
     p = stats["p_spin_out"]
@@ -351,9 +365,13 @@ def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
     try:
         app()
-    except KeyboardInterrupt:
-        err_console.print("interrupted", style="bold red")
-        sys.exit(130)
+    except KeyboardInterrupt:  # outside typer's own handling (it exits with 130 silently)
+        print("interrupted", file=sys.stderr)
+        sys.exit(_INTERRUPTED)
+    except SystemExit as exc:
+        if exc.code == _INTERRUPTED and not _announced:
+            print("interrupted", file=sys.stderr)
+        raise
 
 
 if __name__ == "__main__":

@@ -15,8 +15,11 @@ task is rerun by dask and rewrites the same region, so no case is lost or duplic
 from __future__ import annotations
 
 import json
+import logging
 import math
 import re
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -202,36 +205,79 @@ def _input_factor(key: str) -> float:
     return from_si(1.0, unit.input, unit.si)
 
 
+class _HeldInterrupt:
+    """Holds a Ctrl-C that arrives inside the ``with`` block (``caught`` tells whether one
+    did), so that starting or stopping a dask cluster is never cut in half: a half-built
+    cluster cannot be closed cleanly and prints tracebacks at exit."""
+
+    def __enter__(self) -> _HeldInterrupt:
+        self.caught = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._catch)
+        return self
+
+    def _catch(self, *_) -> None:
+        self.caught = True
+
+    def __exit__(self, *_) -> bool:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+def _connect(scheduler: str | None, workers: int):
+    """A dask client on the scheduler at ``scheduler``, or on a new local cluster of
+    ``workers`` processes (returned too, to be closed; None for a remote scheduler)."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        return None, Client(scheduler)
+    # The workers' own logs are noise to a CLI user (a task's error comes back through its
+    # future); at the CRITICAL level a shutdown does not print their tracebacks ("Failed
+    # to communicate with scheduler during heartbeat").
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.CRITICAL)
+    return cluster, Client(cluster)
+
+
 def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
               progress: bool = True, workers: int = 2) -> None:
     """Run every chunk of a case store not yet done, one dask task per chunk, on the
-    scheduler at ``scheduler`` (tcp://HOST:PORT) or on a local cluster of ``workers``."""
+    scheduler at ``scheduler`` (tcp://HOST:PORT) or on a local cluster of ``workers``.
+    A Ctrl-C at any moment ends with KeyboardInterrupt after a clean shutdown; the chunks
+    already written stay done."""
     import zarr
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
     group = zarr.open_group(str(store), mode="r")
     done = group["chunk_done"][:]
     n = group["status"].shape[0]
     pending = [int(i) for i in np.flatnonzero(~done)]
+    if not pending:
+        return
     _warm_up()
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
+    with _HeldInterrupt() as starting:
+        cluster, client = _connect(scheduler, workers)
     try:
+        if starting.caught:
+            raise KeyboardInterrupt
         futures = [client.submit(run_chunk, str(store), i, chunk, base, pure=False,
                                  retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
                    for i in pending]
         with CasesProgress(n, int(done.sum()) * chunk, progress) as bar:
             for future in as_completed(futures):
                 bar.advance(future.result())
+    except KeyboardInterrupt:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # a quiet shutdown
+        raise
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with _HeldInterrupt() as stopping:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    if stopping.caught:
+        raise KeyboardInterrupt
 
 
 def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,

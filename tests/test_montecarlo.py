@@ -25,6 +25,10 @@ from pitsim.studies.montecarlo import (
 
 SAMPLES = ["restitution=uniform(0.1,0.6)", "road_friction=normal(0.8,0.1)"]
 FAST = {"duration_after_contact": 1.0, "time_step": 0.004}
+# The interruption tests need a study that lasts several seconds, so that the signal lands
+# well inside it (FAST x 600 cases is over in about 0.3 s, shorter than the polling).
+LONG = {"time_step": 0.001}
+N_LONG, CHUNK_LONG = 2400, 40
 
 
 def samples():
@@ -41,6 +45,14 @@ def reference(tmp_path_factory):
     """An uninterrupted study of 600 cases on a local cluster of two workers."""
     out = tmp_path_factory.mktemp("mc-ref")
     run_montecarlo(samples(), 600, 7, out, FAST, chunk=50, progress=False, workers=2)
+    return stored(out)
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory):
+    """An uninterrupted study of N_LONG full-length cases, for the interruption tests."""
+    out = tmp_path_factory.mktemp("mc-long")
+    run_montecarlo(samples(), N_LONG, 7, out, LONG, chunk=CHUNK_LONG, progress=False)
     return stored(out)
 
 
@@ -106,8 +118,9 @@ def test_time_series_only_when_asked_for(tmp_path):
 
 def cli(*args):
     return [sys.executable, "-m", "pitsim", "study", "montecarlo",
-            *sum((["--sample", s] for s in SAMPLES), []), "--n", "600", "--seed", "7",
-            "--chunk", "50", "--set", "duration_after_contact=1.0", "--set", "time_step=0.004",
+            *sum((["--sample", s] for s in SAMPLES), []), "--n", str(N_LONG), "--seed", "7",
+            "--chunk", str(CHUNK_LONG), *sum((["--set", f"{k}={v}"] for k, v in LONG.items()),
+                                             []),
             "--quiet", *args]
 
 
@@ -125,7 +138,8 @@ def wait_for_chunks(out, at_least, timeout=300):
 
 
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "killed"])
-def test_interrupted_client_resumes_without_losing_or_duplicating(reference, tmp_path, how):
+def test_interrupted_client_resumes_without_losing_or_duplicating(long_reference, tmp_path,
+                                                                  how):
     proc = subprocess.Popen(cli("--out", str(tmp_path)), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     wait_for_chunks(tmp_path, 2)
@@ -143,28 +157,32 @@ def test_interrupted_client_resumes_without_losing_or_duplicating(reference, tmp
     final = stored(tmp_path)
     assert final["chunk_done"].all() and (final["status"] == 0).all()
     for name in METRICS:
-        np.testing.assert_array_equal(final[name], reference[name])
-    assert json.loads((tmp_path / "statistics.json").read_text())["succeeded"] == 600
+        np.testing.assert_array_equal(final[name], long_reference[name])
+    assert json.loads((tmp_path / "statistics.json").read_text())["succeeded"] == N_LONG
 
 
-def test_killed_worker_loses_no_case(reference, tmp_path):
+def test_killed_worker_loses_no_case(long_reference, tmp_path):
+    import threading
+
     from dask.distributed import Client, LocalCluster
 
+    done_after_kill = []
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        import threading
 
         def kill_one_worker():
             wait_for_chunks(tmp_path, 2)
             pids = client.run(os.getpid)
             os.kill(next(iter(pids.values())), signal.SIGKILL)
+            done_after_kill.append(stored(tmp_path)["chunk_done"].sum())
 
         killer = threading.Thread(target=kill_one_worker)
         killer.start()
-        run_montecarlo(samples(), 600, 7, tmp_path, FAST, chunk=50,
+        run_montecarlo(samples(), N_LONG, 7, tmp_path, LONG, chunk=CHUNK_LONG,
                        scheduler=cluster.scheduler_address, progress=False)
         killer.join()
+    assert done_after_kill and done_after_kill[0] < N_LONG // CHUNK_LONG  # killed mid-run
     final = stored(tmp_path)
     assert final["chunk_done"].all()
     for name in METRICS:
-        np.testing.assert_array_equal(final[name], reference[name])
+        np.testing.assert_array_equal(final[name], long_reference[name])

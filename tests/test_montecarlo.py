@@ -18,6 +18,7 @@ from pitsim.studies.montecarlo import (
     METRICS,
     Sample,
     draw_samples,
+    local_cluster,
     run_montecarlo,
     statistics,
     wilson_interval,
@@ -140,8 +141,11 @@ def wait_for_chunks(out, at_least, timeout=300):
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "killed"])
 def test_interrupted_client_resumes_without_losing_or_duplicating(long_reference, tmp_path,
                                                                   how):
+    # Ctrl-C handling as in a terminal, even when this runner was started with SIGINT
+    # ignored (a background job of a non-interactive shell), which the child would inherit
     proc = subprocess.Popen(cli("--out", str(tmp_path)), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     wait_for_chunks(tmp_path, 2)
     os.killpg(proc.pid, how) if how == signal.SIGKILL else proc.send_signal(how)
     _, err = proc.communicate(timeout=120)
@@ -164,11 +168,10 @@ def test_interrupted_client_resumes_without_losing_or_duplicating(long_reference
 def test_killed_worker_loses_no_case(long_reference, tmp_path):
     import threading
 
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     done_after_kill = []
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+    with local_cluster(2) as cluster, Client(cluster) as client:
 
         def kill_one_worker():
             wait_for_chunks(tmp_path, 2)

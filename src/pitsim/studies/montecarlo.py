@@ -226,18 +226,29 @@ class _HeldInterrupt:
         return False
 
 
+def local_cluster(workers: int = 2):
+    """A dask LocalCluster of ``workers`` single-threaded processes, quiet and without a
+    fixed port: several studies (or test runs) can run side by side."""
+    from dask.distributed import LocalCluster
+
+    # No dashboard, and the scheduler's HTTP server on a free port: by default it takes
+    # 8787 even without a dashboard, and warns when another cluster holds it. The workers'
+    # own logs are noise to a CLI user (a task's error comes back through its future); at
+    # the CRITICAL level a shutdown does not print their tracebacks ("Failed to communicate
+    # with scheduler during heartbeat").
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+
+
 def _connect(scheduler: str | None, workers: int):
     """A dask client on the scheduler at ``scheduler``, or on a new local cluster of
     ``workers`` processes (returned too, to be closed; None for a remote scheduler)."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if scheduler is not None:
         return None, Client(scheduler)
-    # The workers' own logs are noise to a CLI user (a task's error comes back through its
-    # future); at the CRITICAL level a shutdown does not print their tracebacks ("Failed
-    # to communicate with scheduler during heartbeat").
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.CRITICAL)
+    cluster = local_cluster(workers)
     return cluster, Client(cluster)
 
 

@@ -210,8 +210,7 @@ def monte_carlo(n: int) -> tuple[float, Path]:
     samples = [Sample.parse("restitution=uniform(0.1,0.6)"),
                Sample.parse("road_friction=normal(0.8,0.1)")]
     t = time.perf_counter()
-    store = run_montecarlo(samples, n, 1, out, {"time_step": 0.004}, chunk=2000,
-                           progress=False)
+    store = run_montecarlo(samples, n, 1, out, {}, chunk=2000, progress=False)
     statistics(store, 15.0)
     return time.perf_counter() - t, store
 
@@ -228,7 +227,9 @@ def main() -> None:
     engine = per_run(lambda: simulate(scenario), 50)
     m = simulate(scenario).metrics
     print("nominal scenario (pre-impact, every contact, 3 s after the first contact):")
-    print(f"  pitsim engine (RK4, 1 ms, compiled):        {engine * 1e3:9.2f} ms per run")
+    step = f"{scenario.time_step * 1e3:g} ms"
+    print(f"  pitsim engine (RK4, {step}, compiled):{' ' * (16 - len(step))}"
+          f"{engine * 1e3:9.2f} ms per run")
     for label, core in (("scipy solve_ivp, plain-Python model", pure_python_core()),
                         ("scipy solve_ivp, compiled laws", compiled_core())):
         t = time.perf_counter()
@@ -256,7 +257,7 @@ def main() -> None:
     elapsed, store = monte_carlo(n)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     size = sum(f.stat().st_size for f in store.rglob("*") if f.is_file()) / 2**20
-    print(f"Monte Carlo of {n} cases (e ~ U(0.1, 0.6), mu_R ~ N(0.8, 0.1), time step 4 ms, "
+    print(f"Monte Carlo of {n} cases (e ~ U(0.1, 0.6), mu_R ~ N(0.8, 0.1), time step {step}, "
           f"local cluster of 2 workers): {elapsed:.1f} s ({n / elapsed:.0f} cases/s), "
           f"client peak memory {rss:.0f} MiB, store {size:.1f} MiB")
 

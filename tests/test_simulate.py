@@ -84,6 +84,26 @@ def test_halving_the_step_changes_index_and_peak_yaw_rate_by_less_than_0_1_perce
                            fine.metrics.peak_yaw_rate_rad_s) < 1e-3
 
 
+@pytest.mark.parametrize("variant", [{}, {"collision_duration": 0.0}],
+                         ids=["nominal", "impulsive-limit"])
+def test_successive_contacts_converge_with_the_step(variant):
+    """The same impulses at 1 ms and 5 ms, starting at the same times: the onset is located
+    inside the step, and a short compliant recontact (10 ms in the impulsive limit) is
+    resolved by substeps, not by the 5 ms step (2 steps per contact). Measured: times within
+    1.7 ms and impulses within 3 % for the chain of short recontacts of the impulsive limit
+    (0.01 ms and 0.2 % for the nominal shove), peak J within 1e-5."""
+    fine = simulate(Scenario(time_step=1e-3, **variant))
+    coarse = simulate(Scenario(time_step=5e-3, **variant))
+    assert len(coarse.contacts) == len(fine.contacts) >= 2
+    for a, b in zip(coarse.contacts, fine.contacts, strict=True):
+        assert a.episode == b.episode
+        assert a.time == pytest.approx(b.time, abs=2.5e-3)  # [s]
+        size_a = np.hypot(a.impulse_x, a.impulse_y)
+        size_b = np.hypot(b.impulse_x, b.impulse_y)
+        assert size_a == pytest.approx(size_b, rel=0.05)  # [N s]
+    assert coarse.metrics.peak_j_m_s == pytest.approx(fine.metrics.peak_j_m_s, rel=1e-3)
+
+
 def test_mirrored_scenario_gives_the_mirrored_result(nominal):
     """side = left strikes the left rear: Y, heading, vy, yaw and roll change sign."""
     mirror = simulate(Scenario(side="left"))

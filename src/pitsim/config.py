@@ -180,7 +180,8 @@ class Scenario(_Model):
         "simulated time after the first contact"))
     target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
     pursuer_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
-    time_step: Seconds = Field(1e-3, gt=0, le=0.01, description="RK4 integration step")
+    time_step: Seconds = Field(2.5e-3, gt=0, le=0.01, description=(
+        "RK4 integration step (divide control_period by it; docs/performance.md)"))
     output_interval: Seconds = Field(0.01, ge=0, le=1, description=(
         "sampling of timeseries.csv (0: every integration step)"))
     separation_distance: Meters = Field(0.02, gt=0, le=1, description=(

@@ -19,7 +19,7 @@
 The two VehicleStates are packed into one flat vector in one place only (``_pack``/``_unpack``).
 """
 
-from math import atan2, cos, inf, isfinite, pi, sin
+from math import atan2, ceil, cos, inf, isfinite, pi, sin
 from typing import NamedTuple
 
 import numpy as np
@@ -66,6 +66,7 @@ STATUS_NOT_FINITE = 3  # a state became NaN or infinite
 STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
+CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
 
 class ContactRow(NamedTuple):
     """One impulse of the contact table (SI units, body frames; all floats for the array)."""
@@ -604,11 +605,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         if t >= next_control - 1e-12:
             period = scenario.control_period
             next_control += period
-            j = max(0, np.searchsorted(out.time[: k + 1], t - driver.reaction_delay + 1e-12)
-                    - 1)
-            delayed = VehicleState(out.target[j, 0], out.target[j, 1], out.target[j, 2],
-                                   out.target[j, 3], out.target[j, 4], out.target[j, 5],
-                                   out.target[j, 6], out.target[j, 7])
+            delayed = _delayed_target(out, k, t - driver.reaction_delay)
             target_steer = driver_steering(delayed, 0.0, 0.0, target_steer, target_params,
                                            driver, period)
             target, _ = _unpack(y)
@@ -619,49 +616,85 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
                          rate_limited(pressures[1], command[1], esc.pressure_rate, period),
                          rate_limited(pressures[2], command[2], esc.pressure_rate, period),
                          rate_limited(pressures[3], command[3], esc.pressure_rate, period))
-        y = _pair_rk4(y, t, h, step_crush, scenario, coefficients, target_params,
-                      pursuer_params, options, contact_time, target_steer, pressures)
-        t = t + h
-        for i in range(16):
-            if not isfinite(y[i]):
-                return _finish(out, STATUS_NOT_FINITE, k + 1, n_contacts, t_first)
-        fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
-            y, crush, scenario, coefficients, target_params, pursuer_params)
+        # while a contact force is possible, RK4 substeps resolve the compliant contact
+        # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
+        # left to a few steps of 2.5 ms); the state is recorded once per step
+        substeps = 1
+        if step_crush >= 0.0:
+            substeps = max(1, int(ceil(h * CONTACT_STEPS / scenario.recontact_duration
+                                       - 1e-9)))
+        hs = h / substeps
+        fn = 0.0
+        gap = gap_now
+        for _ in range(substeps):
+            y_before = y
+            gap_before = gap
+            y = _pair_rk4(y, t, hs, step_crush, scenario, coefficients, target_params,
+                          pursuer_params, options, contact_time, target_steer, pressures)
+            t = t + hs
+            for i in range(16):
+                if not isfinite(y[i]):
+                    return _finish(out, STATUS_NOT_FINITE, k + 1, n_contacts, t_first)
+            fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
+                y, crush, scenario, coefficients, target_params, pursuer_params)
+            if gap + crush > scenario.separation_distance:
+                separated = True
+            if fn > 0.0 and not active:
+                if n_contacts >= scenario.max_contacts:
+                    return _finish(out, STATUS_TOO_MANY_CONTACTS, k + 1, n_contacts, t_first)
+                if separated:
+                    episode += 1
+                    separated = False
+                active = True
+                # the onset inside the substep, where the penetration beyond the crush
+                # crosses zero (linear between the two samples): independent of the step
+                before = -gap_before - crush
+                after = -gap - crush
+                ramp = hs
+                if before < 0.0 < after:
+                    ramp = hs * after / (after - before)
+                start_time = t - ramp
+                start_y = y_before
+                start_closing = vn
+                impulse_X = 0.5 * ramp * fx
+                impulse_Y = 0.5 * ramp * fy
+                peak = 0.0
+            elif active:
+                impulse_X += 0.5 * hs * (force_prev_x + fx)
+                impulse_Y += 0.5 * hs * (force_prev_y + fy)
+            if active and fn > peak:
+                peak = fn
+                peak_geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
+                peak_headings = (y[2], y[10])
+            if active and (fn <= 0.0 or t >= t_end - 1e-12):
+                active = False
+                _close_compliant(contacts, n_contacts, start_time, episode, peak_geometry,
+                                 start_closing, impulse_X, impulse_Y, start_y, y,
+                                 t - start_time, peak, peak_headings)
+                n_contacts += 1
+            force_prev_x = fx
+            force_prev_y = fy
         gap_now = gap
         k += 1
         _record(out, k, t, y, target_steer,
                 _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, fn, pressures)
-        if gap + crush > scenario.separation_distance:
-            separated = True
-        if fn > 0.0 and not active:
-            if n_contacts >= scenario.max_contacts:
-                return _finish(out, STATUS_TOO_MANY_CONTACTS, k + 1, n_contacts, t_first)
-            if separated:
-                episode += 1
-                separated = False
-            active = True
-            start_time = t - h
-            start_y = out_row(out, k - 1)
-            start_closing = vn
-            impulse_X = 0.5 * h * fx
-            impulse_Y = 0.5 * h * fy
-            peak = 0.0
-        elif active:
-            impulse_X += 0.5 * h * (force_prev_x + fx)
-            impulse_Y += 0.5 * h * (force_prev_y + fy)
-        if active and fn > peak:
-            peak = fn
-            peak_geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
-            peak_headings = (y[2], y[10])
-        if active and (fn <= 0.0 or t >= t_end - 1e-12):
-            active = False
-            _close_compliant(contacts, n_contacts, start_time, episode, peak_geometry,
-                             start_closing, impulse_X, impulse_Y, start_y, y, t - start_time,
-                             peak, peak_headings)
-            n_contacts += 1
-        force_prev_x = fx
-        force_prev_y = fy
     return _finish(out, STATUS_OK, k + 1, n_contacts, t_first)
+
+
+@jit
+def _delayed_target(out, k, time):
+    """The target's recorded state at ``time`` (linear between the samples 0..k, the first
+    sample before them): what the driver reacts to, independent of the step."""
+    j = max(0, np.searchsorted(out.time[: k + 1], time, side="right") - 1)
+    w = 0.0
+    if j < k and out.time[j + 1] > out.time[j]:
+        w = min(1.0, max(0.0, (time - out.time[j]) / (out.time[j + 1] - out.time[j])))
+    a = out.target[j]
+    b = out.target[min(j + 1, k)]
+    return VehicleState(a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]),
+                        a[2] + w * (b[2] - a[2]), a[3] + w * (b[3] - a[3]),
+                        a[4] + w * (b[4] - a[4]), a[5] + w * (b[5] - a[5]),
+                        a[6] + w * (b[6] - a[6]), a[7] + w * (b[7] - a[7]))
 
 
 @jit

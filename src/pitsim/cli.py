@@ -118,6 +118,8 @@ def _summary_table(result) -> Table:
         ("contact episodes / impulses", f"{m.n_episodes} / {m.n_impulses}", ""),
         ("max outline overlap", f"{100 * m.max_overlap_m:.1f}", "cm"),
         ("spun out (|heading change| > 90 deg)", "yes" if m.spin_out else "no", ""),
+        ("peak |load transfer ratio| (1: two-wheel lift)",
+         f"{m.peak_load_transfer:.2f}" + (" LIFT" if m.wheel_lift else ""), ""),
     ]
     for row in rows:
         table.add_row(*row)
@@ -359,6 +361,41 @@ def esc(
                       f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}")
     console.print(table)
     console.print(f"wrote Figs. 10-13 and esc_summary.json into {out}/")
+
+
+@app.command()
+def rollover(
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-rollover"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Rollover of a high-CG target (the paper's future work): the peak lateral load transfer
+    ratio of the big sedan and an SUV under the nominal PIT, 40-70 mph, road adhesion 0.8 and
+    1.0. Writes rollover.png/svg, rollover_timeseries.png/svg, rollover.csv and
+    rollover_summary.json."""
+    from pitsim.studies.rollover import rollover_study
+
+    summary = rollover_study(out)
+    if quiet:
+        return
+    table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
+    table.add_column("target (SSF)")
+    table.add_column("road adhesion")
+    speeds = sorted({c["speed_mph"] for c in summary["cases"]})
+    for mph in speeds:
+        table.add_column(f"{mph} mph", justify="right")
+    ssf = summary["static_stability_factor"]
+    for vehicle in ssf:
+        for mu in sorted({c["road_friction"] for c in summary["cases"]}):
+            cells = []
+            for mph in speeds:
+                case = next(c for c in summary["cases"] if c["target_vehicle"] == vehicle
+                            and c["road_friction"] == mu and c["speed_mph"] == mph)
+                cells.append(f"{case['peak_load_transfer']:.2f}"
+                             + (" LIFT" if case["wheel_lift"] else ""))
+            table.add_row(f"{vehicle} ({ssf[vehicle]:.2f})", f"{mu:g}", *cells)
+    console.print(table)
+    console.print(f"wrote rollover.png, rollover_timeseries.png, rollover.csv and "
+                  f"rollover_summary.json into {out}/")
 
 
 def main() -> None:

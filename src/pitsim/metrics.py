@@ -46,6 +46,9 @@ class Metrics:
     n_impulses: int
     max_overlap_m: float  # deepest interpenetration of the outlines
     spin_out: bool  # |heading change| beyond 90 deg
+    peak_load_transfer: float  # largest |LTR| of the target: 1 = the wheels of one side lift
+    peak_load_transfer_time_s: float
+    wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -57,12 +60,14 @@ class Metrics:
         for i in (9, 10):
             values[i] = int(values[i])
         values[12] = bool(values[12])
+        values[15] = bool(values[15])
         return cls(*values)
 
 
 assert len(RunSummary._fields) == len(Metrics.__dataclass_fields__)
 
 
-def metrics_of(raw, target_params: VehicleParams) -> Metrics:
-    """Metrics of a successful core run (pitsim.core.engine.RunOutput)."""
-    return Metrics.from_summary(run_summary(raw, target_params))
+def metrics_of(raw, target_params: VehicleParams, options) -> Metrics:
+    """Metrics of a successful core run (pitsim.core.engine.RunOutput); options: the run's
+    ModelOptions (road friction and tire law, for the load transfer)."""
+    return Metrics.from_summary(run_summary(raw, target_params, options))

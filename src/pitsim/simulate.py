@@ -17,6 +17,7 @@ from pitsim.core.impact import (
     SATURATED,
     compliant_damping_ratio,
 )
+from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
@@ -134,6 +135,7 @@ class Result:
     j: np.ndarray  # index J of the target (Eq. 15) [m/s]
     contacts: list[Contact]
     metrics: Metrics
+    load_transfer: np.ndarray  # the target's lateral load transfer ratio LTR [-] (+-1: lift)
 
     def summary(self) -> dict:
         """The content of summary.json."""
@@ -159,6 +161,7 @@ class Result:
             for name, column in names.items():
                 columns[f"{car}_{column}"] = getattr(track, name)[index]
         columns["J_m_s"] = self.j[index]
+        columns["target_load_transfer_ratio"] = self.load_transfer[index]
         columns["gap_m"] = self.gap[index]
         columns["contact_force_N"] = self.contact_force[index]
         for w, wheel in enumerate(("FL", "FR", "RL", "RR")):
@@ -242,10 +245,12 @@ def simulate(scenario: Scenario | None = None) -> Result:
     j = index_j(target_track.vy, target_track.yaw_rate,
                 yaw_weight(target_track.vx, target.params()))
     gap = raw.gap[:n].copy()
-    metrics = metrics_of(raw, target.params())
+    options = inputs[2]
+    metrics = metrics_of(raw, target.params(), options)
+    load_transfer = load_transfer_series(raw, target.params(), options)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
-                  metrics)
+                  metrics, load_transfer)
 
 
 def _track(states: np.ndarray, steer: np.ndarray) -> Track:

@@ -6,9 +6,11 @@ import numpy as np
 
 from pitsim.core._jit import jit
 from pitsim.core.engine import COL_DURATION, COL_EPISODE, COL_TARGET_POST_YAW_RATE, COL_TIME
-from pitsim.core.vehicle import steady_state_sideslip_weight
+from pitsim.core.types import VehicleState
+from pitsim.core.vehicle import load_transfer_ratio, steady_state_sideslip_weight, tire_forces
 
 SPIN_OUT_HEADING = np.pi / 2  # [rad], heading change beyond which the target has spun out
+WHEEL_LIFT_LTR = 1.0  # |LTR| at which the wheels of one side carry no load
 
 
 @jit
@@ -35,10 +37,35 @@ class RunSummary(NamedTuple):
     n_impulses: float
     max_overlap: float  # [m]
     spin_out: float  # 1.0 or 0.0
+    peak_load_transfer: float  # largest |LTR| of the target [-]
+    peak_load_transfer_time: float  # [s]
+    wheel_lift: float  # 1.0 when |LTR| reached 1 (two-wheel lift), else 0.0
 
 
 @jit
-def run_summary(raw, target_params):
+def target_load_transfer(raw, k, target_params, options):
+    """The target's LTR at sample k of a RunOutput, from its recorded state, steering and
+    brake pressures (the tire forces of Eqs. 4-5 and the roll state of Eq. 6)."""
+    row = raw.target[k]
+    state = VehicleState(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
+    pressures = (raw.brake_pressure[k, 0], raw.brake_pressure[k, 1], raw.brake_pressure[k, 2],
+                 raw.brake_pressure[k, 3])
+    front, rear, _, _ = tire_forces(state, raw.target_steer[k], pressures, target_params,
+                                    options.road_friction, options.slip_model)
+    return load_transfer_ratio(row[7], row[6], front + rear, target_params)
+
+
+@jit
+def load_transfer_series(raw, target_params, options):
+    """The target's LTR at every sample of a RunOutput [-]."""
+    out = np.empty(raw.n_samples)
+    for k in range(raw.n_samples):
+        out[k] = target_load_transfer(raw, k, target_params, options)
+    return out
+
+
+@jit
+def run_summary(raw, target_params, options):
     """RunSummary of a RunOutput (pitsim.core.engine) whose status is OK."""
     n = raw.n_samples
     contacts = raw.contacts
@@ -48,8 +75,14 @@ def run_summary(raw, target_params):
     peak_j_time = raw.time[0]
     max_heading = 0.0
     min_gap = np.inf
+    peak_ltr = 0.0
+    peak_ltr_time = raw.time[0]
     heading_0 = raw.target[0, 2]
     for k in range(n):
+        ltr = abs(target_load_transfer(raw, k, target_params, options))
+        if ltr > peak_ltr:
+            peak_ltr = ltr
+            peak_ltr_time = raw.time[k]
         r = raw.target[k, 5]
         if abs(r) > peak_yaw:
             peak_yaw = abs(r)
@@ -72,4 +105,5 @@ def run_summary(raw, target_params):
     return RunSummary(contacts[0, COL_TARGET_POST_YAW_RATE], peak_yaw, peak_yaw_time,
                       raw.target[n - 1, 2] - heading_0, max_heading, peak_j, peak_j_time,
                       raw.first_contact_time, last_end, episodes, float(raw.n_contacts),
-                      max(0.0, -min_gap), 1.0 if max_heading > SPIN_OUT_HEADING else 0.0)
+                      max(0.0, -min_gap), 1.0 if max_heading > SPIN_OUT_HEADING else 0.0,
+                      peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0)

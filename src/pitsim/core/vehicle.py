@@ -142,6 +142,64 @@ def pose_rates(heading, vx, vy, yaw_rate):
 
 
 @jit
+def tire_forces(state, steer, pressures, params, road_friction, slip_model):
+    """The road's forces on the car in Eqs. 3-5: (F_yf, F_yr [N] lateral per axle, sum F_xi
+    [N] longitudinal, -sum y_i F_xi [N m] yaw moment of the brake forces), body frame.
+
+    Without braking the axle forces are the paper's saturated law (``axle_forces``); with
+    braking, the per-wheel combined-slip law (``combined_slip_axle_forces``) on the wheel
+    loads with load transfer.
+    """
+    p = params
+    vx = state.vx
+    vy = state.vy
+    r = state.yaw_rate
+    front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
+    if not (pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0
+            or pressures[3] > 0.0):
+        return front, rear, 0.0, 0.0
+    mass = p.mass_rolling + p.mass_nonrolling
+    static = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, 0.0)
+    brake = brake_forces(vx, r, pressures, static, p, road_friction)
+    brake_x = brake[0] + brake[1] + brake[2] + brake[3]
+    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, brake_x / mass,
+                        (front + rear) / mass)
+    brake = brake_forces(vx, r, pressures, loads, p, road_friction)
+    brake_x = brake[0] + brake[1] + brake[2] + brake[3]
+    half = 0.5 * p.track_width
+    brake_moment = -half * (brake[0] - brake[1] + brake[2] - brake[3])
+    alpha_front = slip_angle(vx, vy + p.a * r, steer, slip_model)
+    alpha_rear = slip_angle(vx, vy - p.b * r, 0.0, slip_model)
+    front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, p,
+                                            road_friction)
+    return front, rear, brake_x, brake_moment
+
+
+@jit
+def load_transfer_ratio(roll_angle, roll_rate, lateral_tire_force, params):
+    """Lateral load transfer ratio LTR = (F_z,right - F_z,left) / (F_z,right + F_z,left): 0
+    level, +-1 when the wheels of one side carry no load (two-wheel lift, the onset of
+    rollover; Odenthal, Bunte & Ackermann, ECC 1999). Positive when the right wheels are the
+    loaded ones (a left turn, positive roll).
+
+    From the moment balance of the axles about the roll axis (Gillespie, Fundamentals of
+    Vehicle Dynamics, 1992, ch. 9), with the suspension moment of Eq. 6 and the tires' lateral
+    force reacted at the roll-axis height h_RA = h_CG - m_R h / M:
+
+        LTR = 2 (K_s phi + D_s p + (F_yf + F_yr) h_RA) / (M g T)
+
+    phi [rad], p [rad/s]: roll angle and rate; lateral_tire_force [N]: F_yf + F_yr. With a
+    rigid suspension it is a_y / (g SSF), SSF = T / (2 h_CG) the static stability factor.
+    """
+    p = params
+    mass = p.mass_rolling + p.mass_nonrolling
+    roll_axis_height = p.cg_height - p.mass_rolling * p.roll_arm / mass
+    moment = p.roll_stiffness * roll_angle + p.roll_damping * roll_rate \
+        + lateral_tire_force * roll_axis_height
+    return 2.0 * moment / (mass * GRAVITY * p.track_width)
+
+
+@jit
 def four_dof_derivatives(
     state, steer, pressures, force_x, force_y, point_x, point_y, point_z, params, road_friction,
     slip_model
@@ -157,10 +215,9 @@ def four_dof_derivatives(
       I_zz dr + I_xz dp              = x_A F_y - y_A F_x + a F_yf - b F_yr - sum y_i F_xi  (5)
       I_xxs dp + I_xz dr - m_R h (dvy + vx r) = -(h + z_A) F_y + (m_R g h - K_s) phi - D_s p (6)
 
-    with r the yaw rate and p the roll rate. Without braking the axle forces are the paper's
-    saturated law (``axle_forces``); with braking, the per-wheel combined-slip law
-    (``combined_slip_axle_forces``) on the wheel loads with load transfer. The coupled
-    (vy, r, p) equations share one symmetric mass matrix, solved here in closed form.
+    with r the yaw rate and p the roll rate; the road's forces are ``tire_forces``. The
+    coupled (vy, r, p) equations share one symmetric mass matrix, solved here in closed
+    form.
     """
     p = params
     mass = p.mass_rolling + p.mass_nonrolling
@@ -168,24 +225,8 @@ def four_dof_derivatives(
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
-    front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
-    brake_x = 0.0
-    brake_moment = 0.0
-    if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0:
-        static = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, 0.0)
-        brake = brake_forces(vx, r, pressures, static, p, road_friction)
-        brake_x = brake[0] + brake[1] + brake[2] + brake[3]
-        loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, brake_x / mass,
-                            (front + rear) / mass)
-        brake = brake_forces(vx, r, pressures, loads, p, road_friction)
-        brake_x = brake[0] + brake[1] + brake[2] + brake[3]
-        half = 0.5 * p.track_width
-        brake_moment = -half * (brake[0] - brake[1] + brake[2] - brake[3])
-        alpha_front = slip_angle(vx, vy + p.a * r, steer, slip_model)
-        alpha_rear = slip_angle(vx, vy - p.b * r, 0.0, slip_model)
-        front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, p,
-                                                road_friction)
-
+    front, rear, brake_x, brake_moment = tire_forces(state, steer, pressures, p, road_friction,
+                                                     slip_model)
     dvx = vy * r + (force_x + brake_x) / mass
     rhs_y = force_y + front + rear - mass * vx * r
     rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear + brake_moment

@@ -164,8 +164,8 @@ def reference_run(scenario: Scenario, core: SimpleNamespace):
                 fx, fy = fn * nx - ft * ny, fn * ny + ft * nx
                 f1 = _body(core, t1, fx, fy, px, py)
                 f2 = _body(core, t2, -fx, -fy, px, py)
-        d1 = four_dof_derivatives(t1, 0.0, NO_BRAKING, *f1, m.impact_height, p, mu, slip)
-        d2 = four_dof_derivatives(t2, steer(t), NO_BRAKING, *f2, m.impact_height, p, mu, slip)
+        d1 = four_dof_derivatives(t1, 0.0, NO_BRAKING, 0.0, *f1, m.impact_height, p, mu, slip)
+        d2 = four_dof_derivatives(t2, steer(t), NO_BRAKING, 0.0, *f2, m.impact_height, p, mu, slip)
         return [*d1, *d2]
 
     t0 = t_c + dt

@@ -56,13 +56,13 @@ def test_straight_braking_decelerates_without_yaw(sedan_params):
     p = sedan_params
     pressure = 20e5  # [Pa] on all four wheels, below the lock limit
     state = VehicleState(0, 0, 0, 20.0, 0.0, 0.0, 0.0, 0.0)
-    d = four_dof_derivatives(state, 0.0, (pressure,) * 4, 0.0, 0.0, 0.0, 0.0, 0.0, p, 0.8,
+    d = four_dof_derivatives(state, 0.0, (pressure,) * 4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p, 0.8,
                              SLIP_BOUNDED)
     mass = p.mass_rolling + p.mass_nonrolling
     force = 2 * pressure * (p.brake_gain_front + p.brake_gain_rear) / p.wheel_radius
     assert d.vx == pytest.approx(-force / mass * math.tanh(20.0 / 0.3), rel=1e-12)
     assert abs(d.yaw_rate) < 1e-12 and abs(d.vy) < 1e-12
-    free = four_dof_derivatives(state, 0.0, NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, p, 0.8,
+    free = four_dof_derivatives(state, 0.0, NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p, 0.8,
                                 SLIP_BOUNDED)
     assert free.vx == 0.0
 

@@ -321,7 +321,7 @@ def steady_turn(params, vx, steer):
     for _ in range(30):
         def f(z):
             d = four_dof_derivatives(VehicleState(0, 0, 0, vx, z[0], z[1], 0.0, z[2]), steer,
-                                     NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, params,
+                                     NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params,
                                      0.8, SLIP_BOUNDED)
             return np.array([d.vy, d.yaw_rate, d.roll_rate])
         jac = np.column_stack([(f(x + h) - f(x - h)) / 2e-7 for h in np.eye(3) * 1e-7])
@@ -342,7 +342,7 @@ def test_turning_car_without_impact_stays_on_its_path(sedan_params):
 
     def deriv(y):
         return np.array(four_dof_derivatives(VehicleState(*y), steer, NO_BRAKING,
-                                             0.0, 0.0, 0.0, 0.0, 0.0,
+                                             0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                              sedan_params, 0.8, SLIP_BOUNDED))
     for _ in range(200):
         k1 = deriv(y)

@@ -38,7 +38,7 @@ def test_steady_turn_load_transfer_equals_the_roll_plane_closed_form(vehicle):
     state, steer = steady_turn(params)
     mass = params.mass_rolling + params.mass_nonrolling
     mrh = params.mass_rolling * params.roll_arm
-    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, params, 0.8, 0)
+    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
     a_y = (front + rear) / mass
     assert 2.0 < a_y < 0.7 * 0.8 * GRAVITY  # a linear-range turn [m/s^2]
     assert a_y == pytest.approx(state.vx * state.yaw_rate, rel=1e-3)
@@ -55,7 +55,7 @@ def test_rigid_suspension_gives_the_static_stability_factor_limit():
     vehicle = load_vehicle("suv")
     params = vehicle.params()._replace(roll_stiffness=1e9, roll_damping=1e6)
     state, steer = steady_turn(params)
-    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, params, 0.8, 0)
+    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
     mass = params.mass_rolling + params.mass_nonrolling
     a_y = (front + rear) / mass
     ltr = load_transfer_ratio(state.roll_angle, state.roll_rate, front + rear, params)
@@ -107,3 +107,14 @@ def test_rollover_study_shows_the_high_cg_trend(tmp_path):
     for (vehicle, mu, _), value in peak.items():
         assert value > mu / static_stability_factor(vehicle)
     assert math.isclose(summary["static_stability_factor"]["big_sedan"], 1.60 / 1.08)
+
+
+def test_rollover_command_prints_the_table(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "pitsim", "rollover", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "suv (1.06)" in proc.stdout and "LIFT" in proc.stdout
+    assert (tmp_path / "rollover_summary.json").is_file()

@@ -101,7 +101,7 @@ def test_four_dof_steady_turn_is_the_bicycle_turn_with_quasi_static_roll(sedan_p
 
     def f(z):
         d = four_dof_derivatives(VehicleState(0, 0, 0, vx, z[0], z[1], 0.0, z[2]), steer,
-                                     NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, p,
+                                     NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p,
                                      0.8, SLIP_PAPER)
         return [d.vy, d.yaw_rate, d.roll_rate]
 
@@ -127,7 +127,7 @@ def test_roll_equation_oscillates_at_its_natural_frequency(sedan_params):
 
     def d(y):
         return np.array(four_dof_derivatives(VehicleState(*y), 0.0, NO_BRAKING,
-                                             0.0, 0.0, 0.0, 0.0, 0.0,
+                                             0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                              p, 1e-9, SLIP_BOUNDED))
     for _ in range(int(round(period / dt))):
         k1 = d(y)

@@ -15,6 +15,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from pitsim.config import ConfigError, load_scenario, parse_assignment, scenario_help
@@ -354,7 +355,7 @@ def esc(
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
     for column in ("case", "spins out", "heading change [deg]", "peak yaw rate [deg/s]",
                    "peak sideslip [deg]"):
-        table.add_column(column)
+        table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
                       f"{case['heading_change_end_deg']:.0f}",
@@ -396,6 +397,37 @@ def rollover(
     console.print(table)
     console.print(f"wrote rollover.png, rollover_timeseries.png, rollover.csv and "
                   f"rollover_summary.json into {out}/")
+
+
+@app.command()
+def drivetrain(
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path(
+        "pitsim-drivetrain"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Front- vs rear-wheel drive (the paper's future work): the mild and severe PIT at 50 mph
+    with the target's throttle held after the hit, front, all or rear wheels driven. Writes
+    drivetrain.png/svg, drivetrain_timeseries.png/svg, drivetrain.csv and
+    drivetrain_summary.json."""
+    from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
+
+    summary = drivetrain_study(out)
+    if quiet:
+        return
+    table = Table(title=escape("Target heading change after 5 s [deg] (spin-out beyond 90)"))
+    table.add_column("PIT")
+    table.add_column(escape("throttle [m/s^2]"), justify="right")
+    for name in DRIVETRAINS:
+        table.add_column(name.upper(), justify="right")
+    rows: dict = {}
+    for case in summary["cases"]:
+        rows.setdefault((case["severity"], case["throttle_m_s2"]), {})[case["drivetrain"]] = \
+            case["heading_change_end_deg"]
+    for (severity, throttle), values in rows.items():
+        table.add_row(severity, f"{throttle:g}", *(f"{values[d]:.0f}" for d in DRIVETRAINS))
+    console.print(table)
+    console.print(f"wrote drivetrain.png, drivetrain_timeseries.png, drivetrain.csv and "
+                  f"drivetrain_summary.json into {out}/")
 
 
 def main() -> None:

@@ -88,6 +88,8 @@ class Vehicle(_Model):
         4.4e-4, ge=0, le=1, description="brake torque per wheel per pressure, front")
     brake_gain_rear: quantity("N*m/bar", "N*m/Pa") = Field(
         2.0e-4, ge=0, le=1, description="brake torque per wheel per pressure, rear")
+    drive_front_share: Ratio = Field(0.0, ge=0, le=1, description=(
+        "share of the drive force on the front axle: 0 rear-wheel drive, 1 front-wheel drive"))
 
     @property
     def mass(self) -> float:
@@ -107,7 +109,7 @@ class Vehicle(_Model):
             rear_overhang=self.rear_overhang,
             max_steering_wheel_angle=self.max_steering_wheel_angle, track_width=self.track_width,
             wheel_radius=self.wheel_radius, brake_gain_front=self.brake_gain_front,
-            brake_gain_rear=self.brake_gain_rear)
+            brake_gain_rear=self.brake_gain_rear, drive_front_share=self.drive_front_share)
 
     def check_consistency(self, label: str) -> None:
         """Physical consistency beyond single-field ranges (raises ConfigError)."""
@@ -127,6 +129,8 @@ class Vehicle(_Model):
 
 
 Side = Literal["right", "left"]
+Drivetrain = Literal["vehicle", "fwd", "rwd", "awd"]
+DRIVE_FRONT_SHARE = {"fwd": 1.0, "rwd": 0.0, "awd": 0.5}
 CollisionModel = Literal["consistent", "paper_literal"]
 ImpactTireLaw = Literal["linear_increment", "saturated"]
 SlipModel = Literal["bounded", "paper"]
@@ -176,6 +180,12 @@ class Scenario(_Model):
     driver_file: str = Field("default", description=(
         "driver parameters: 'default' (pitsim/controllers/drivers.toml) or a TOML file with "
         "[skilled] and [panic] tables"))
+    target_throttle: quantity("m/s^2") = Field(0.0, ge=0, le=10, description=(
+        "the target's traction demand after the first contact as an acceleration (drive "
+        "force = M x this): the fleeing driver keeps the throttle down"))
+    target_drivetrain: Drivetrain = Field("vehicle", description=(
+        "the target's driven wheels: the vehicle file's drive_front_share, or front, rear, "
+        "all (50:50)"))
     duration_after_contact: Seconds = Field(3.0, gt=0, le=600, description=(
         "simulated time after the first contact"))
     target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")

@@ -8,7 +8,15 @@ from pathlib import Path
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, Vehicle, load_driver, load_esc, load_vehicle
+from pitsim.config import (
+    DRIVE_FRONT_SHARE,
+    ConfigError,
+    Scenario,
+    Vehicle,
+    load_driver,
+    load_esc,
+    load_vehicle,
+)
 from pitsim.core import engine
 from pitsim.core.impact import (
     CONSISTENT,
@@ -210,7 +218,8 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         max_time_to_contact=scenario.max_time_to_contact, max_contacts=MAX_CONTACTS,
         recontact_duration=scenario.resolved_recontact_duration(),
         recontact_damping_ratio=compliant_damping_ratio(scenario.restitution),
-        sliding_speed=0.05, control_period=max(scenario.control_period, scenario.time_step))
+        sliding_speed=0.05, control_period=max(scenario.control_period, scenario.time_step),
+        target_drive_force=target.mass * scenario.target_throttle)
     coefficients = ImpactCoefficients(scenario.restitution, scenario.tangential_ratio,
                                       scenario.collision_duration)
     options = ModelOptions(
@@ -234,8 +243,8 @@ def simulate(scenario: Scenario | None = None) -> Result:
     target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
-    raw = engine.run_maneuver(inputs[0], inputs[1], target.params(), pursuer.params(),
-                              *inputs[2:])
+    params = target_params(scenario, target)
+    raw = engine.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
     _check_status(raw, scenario)
     n = raw.n_samples
     time = raw.time[:n].copy()
@@ -243,11 +252,11 @@ def simulate(scenario: Scenario | None = None) -> Result:
     pursuer_track = _track(raw.pursuer[:n], raw.pursuer_steer[:n])
     contacts = [Contact.from_row(row) for row in raw.contacts[: raw.n_contacts]]
     j = index_j(target_track.vy, target_track.yaw_rate,
-                yaw_weight(target_track.vx, target.params()))
+                yaw_weight(target_track.vx, params))
     gap = raw.gap[:n].copy()
     options = inputs[2]
-    metrics = metrics_of(raw, target.params(), options)
-    load_transfer = load_transfer_series(raw, target.params(), options)
+    metrics = metrics_of(raw, params, options)
+    load_transfer = load_transfer_series(raw, params, options)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
                   metrics, load_transfer)
@@ -378,7 +387,16 @@ def pack_scenario(scenario: Scenario) -> np.ndarray:
     target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
-    return pack_case(inputs[0], inputs[1], target.params(), pursuer.params(), *inputs[2:])
+    return pack_case(inputs[0], inputs[1], target_params(scenario, target), pursuer.params(),
+                     *inputs[2:])
+
+
+def target_params(scenario: Scenario, target: Vehicle):
+    """The target's core parameters, with the scenario's drivetrain if it names one."""
+    params = target.params()
+    if scenario.target_drivetrain != "vehicle":
+        params = params._replace(drive_front_share=DRIVE_FRONT_SHARE[scenario.target_drivetrain])
+    return params
 
 
 _VEHICLES: dict[tuple, Vehicle] = {}

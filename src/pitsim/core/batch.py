@@ -34,21 +34,22 @@ def _vehicle(r, o):
     return VehicleParams(r[o], r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5], r[o + 6],
                          r[o + 7], r[o + 8], r[o + 9], r[o + 10], r[o + 11], r[o + 12],
                          r[o + 13], r[o + 14], r[o + 15], r[o + 16], r[o + 17], r[o + 18],
-                         r[o + 19], r[o + 20], r[o + 21])
+                         r[o + 19], r[o + 20], r[o + 21], r[o + 22])
 
 
 @njit(**JIT_OPTIONS)
 def unpack_case(r):
     """The core inputs of a packed row, with the types of a single run."""
     maneuver = ManeuverParams(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], int(r[8]), r[9],
-                              r[10], r[11], r[12], int(r[13]), r[14], r[15], r[16], r[17])
-    o = 18
+                              r[10], r[11], r[12], int(r[13]), r[14], r[15], r[16], r[17],
+                              r[18])
+    o = 19
     coefficients = ImpactCoefficients(r[o], r[o + 1], r[o + 2])
     o += 3
     target = _vehicle(r, o)
-    o += 22
+    o += 23
     pursuer = _vehicle(r, o)
-    o += 22
+    o += 23
     options = ModelOptions(r[o], int(r[o + 1]), int(r[o + 2]), int(r[o + 3]))
     o += 4
     esc = EscParams(r[o] != 0.0, r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5], r[o + 6],

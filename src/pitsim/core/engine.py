@@ -141,6 +141,7 @@ class ManeuverParams(NamedTuple):
     recontact_damping_ratio: float  # zeta of the compliant contact (impact.compliant_damping_ratio)
     sliding_speed: float  # regularisation of the compliant contact's friction [m/s]
     control_period: float  # the target's ESC and driver update at this period [s]
+    target_drive_force: float  # traction demand of the target after the first contact [N]
 
 
 class RunOutput(NamedTuple):
@@ -159,6 +160,7 @@ class RunOutput(NamedTuple):
     contact_force: np.ndarray  # (n,) normal contact force on the target [N]
     brake_pressure: np.ndarray  # (n, 4) the target's brake pressures FL, FR, RL, RR [Pa]
     contacts: np.ndarray  # (max_contacts, len(CONTACT_FIELDS))
+    drive_force: np.ndarray  # (n,) the target's traction demand [N]
 
 
 @jit
@@ -293,10 +295,10 @@ def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, targ
         f2x = -(c2 * fx + s2 * fy)
         f2y = -(-s2 * fx + c2 * fy)
         x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
-    d1 = four_dof_derivatives(target, target_steer, pressures, f1x, f1y, x1, y1,
-                              scenario.impact_height, target_params, options.road_friction,
-                              options.slip_model)
-    d2 = four_dof_derivatives(pursuer, steer, NO_BRAKING, f2x, f2y, x2, y2,
+    d1 = four_dof_derivatives(target, target_steer, pressures, scenario.target_drive_force, f1x,
+                              f1y, x1, y1, scenario.impact_height, target_params,
+                              options.road_friction, options.slip_model)
+    d2 = four_dof_derivatives(pursuer, steer, NO_BRAKING, 0.0, f2x, f2y, x2, y2,
                               scenario.impact_height, pursuer_params, options.road_friction,
                               options.slip_model)
     return d1, d2
@@ -389,8 +391,9 @@ def _window_end_state(state, vx, vy, yaw_rate, roll_rate, duration):
 
 
 @jit
-def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures):
+def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures, drive):
     out.time[k] = time
+    out.drive_force[k] = drive
     for i in range(4):
         out.brake_pressure[k, i] = pressures[i]
     for i in range(8):
@@ -490,7 +493,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     # np.empty: rows are written before they are read, and untouched pages cost nothing
     out = RunOutput(STATUS_OK, 0, 0, np.nan, np.empty(n_max), np.empty((n_max, 8)),
                     np.empty((n_max, 8)), np.empty(n_max), np.empty(n_max), np.empty(n_max),
-                    np.empty(n_max), np.empty((n_max, 4)), contacts)
+                    np.empty(n_max), np.empty((n_max, 4)), contacts, np.empty(n_max))
 
     # --- 1. pre-impact: the pursuer on the bicycle model, the target straight ------------
     start_y = -side * (target_params.half_width + scenario.lateral_clearance
@@ -527,7 +530,7 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         y = _pack(VehicleState(speed * ti, 0.0, 0.0, speed, 0.0, 0.0, 0.0, 0.0),
                   VehicleState(zi[0] + shift, zi[1], zi[2], speed, zi[3], zi[4], 0.0, roll))
         gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
-        _record(out, i, ti, y, 0.0, steer, gap, 0.0, NO_BRAKING)
+        _record(out, i, ti, y, 0.0, steer, gap, 0.0, NO_BRAKING, 0.0)
     k = n_pre - 1
     t = t_first
 
@@ -566,14 +569,14 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         k += 1
         _record(out, k, t + j * dt, yj, 0.0,
                 _pursuer_steer(t + j * dt, scenario, pursuer_params, contact_time), gap,
-                half_sine_force(normal_impulse, duration, j * dt), NO_BRAKING)
+                half_sine_force(normal_impulse, duration, j * dt), NO_BRAKING, 0.0)
         j += 1
     t = t + duration
     y = y_post
     gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
     k += 1
     _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, 0.0,
-            NO_BRAKING)
+            NO_BRAKING, scenario.target_drive_force)
     crush = max(0.0, -gap)
 
     # --- 3. post-impact: 4-DOF models with compliant successive contacts -----------------
@@ -677,7 +680,8 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         gap_now = gap
         k += 1
         _record(out, k, t, y, target_steer,
-                _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, fn, pressures)
+                _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, fn, pressures,
+                scenario.target_drive_force)
     return _finish(out, STATUS_OK, k + 1, n_contacts, t_first)
 
 
@@ -701,7 +705,7 @@ def _delayed_target(out, k, time):
 def _finish(out, status, n_samples, n_contacts, first_contact_time):
     return RunOutput(status, n_samples, n_contacts, first_contact_time, out.time, out.target,
                      out.pursuer, out.target_steer, out.pursuer_steer, out.gap,
-                     out.contact_force, out.brake_pressure, out.contacts)
+                     out.contact_force, out.brake_pressure, out.contacts, out.drive_force)
 
 
 @jit
@@ -788,7 +792,7 @@ def run_open_loop(initial, steering_time, steering_wheel_angle, duration, time_s
 def _single_derivatives(y, t, steering_time, steering_wheel_angle, params, options, pressures):
     delta = np.interp(t, steering_time, steering_wheel_angle) / params.steering_ratio
     state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
-    d = four_dof_derivatives(state, delta, pressures, 0.0, 0.0, 0.0, 0.0, 0.0, params,
+    d = four_dof_derivatives(state, delta, pressures, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params,
                              options.road_friction, options.slip_model)
     out = np.empty(8)
     for i in range(8):

@@ -44,14 +44,14 @@ class RunSummary(NamedTuple):
 
 @jit
 def target_load_transfer(raw, k, target_params, options):
-    """The target's LTR at sample k of a RunOutput, from its recorded state, steering and
-    brake pressures (the tire forces of Eqs. 4-5 and the roll state of Eq. 6)."""
+    """The target's LTR at sample k of a RunOutput, from its recorded state, steering, brake
+    pressures and traction (the tire forces of Eqs. 4-5 and the roll state of Eq. 6)."""
     row = raw.target[k]
     state = VehicleState(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
     pressures = (raw.brake_pressure[k, 0], raw.brake_pressure[k, 1], raw.brake_pressure[k, 2],
                  raw.brake_pressure[k, 3])
-    front, rear, _, _ = tire_forces(state, raw.target_steer[k], pressures, target_params,
-                                    options.road_friction, options.slip_model)
+    front, rear, _, _ = tire_forces(state, raw.target_steer[k], pressures, raw.drive_force[k],
+                                    target_params, options.road_friction, options.slip_model)
     return load_transfer_ratio(row[7], row[6], front + rear, target_params)
 
 

@@ -30,6 +30,7 @@ class VehicleParams(NamedTuple):
     wheel_radius: float  # rolling radius [m]
     brake_gain_front: float  # brake torque per wheel per pressure, front [N m/Pa]
     brake_gain_rear: float  # brake torque per wheel per pressure, rear [N m/Pa]
+    drive_front_share: float  # share of the drive force on the front axle: 0 RWD, 1 FWD [-]
 
 
 class VehicleState(NamedTuple):

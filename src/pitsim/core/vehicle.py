@@ -74,9 +74,30 @@ def brake_forces(vx, yaw_rate, pressures, loads, params, road_friction):
 
 
 @jit
+def drive_forces(drive_force, front_share, loads, road_friction):
+    """Traction of the four wheels [N] (FL, FR, RL, RR), body x, forward positive.
+
+    The drive force demand [N] is split front_share : 1 - front_share between the axles and
+    equally between an axle's wheels, as an open differential does: equal torque on both,
+    so each wheel passes at most the traction of the less loaded one, mu_R min(F_z,L, F_z,R)
+    (Gillespie, Fundamentals of Vehicle Dynamics, 1992, ch. 2). loads [N]: wheel loads.
+    """
+    forces = np.zeros(4)
+    if drive_force <= 0.0:
+        return forces
+    for axle in range(2):
+        share = front_share if axle == 0 else 1.0 - front_share
+        limit = road_friction * min(loads[2 * axle], loads[2 * axle + 1])
+        wheel = min(0.5 * share * drive_force, limit)
+        forces[2 * axle] = wheel
+        forces[2 * axle + 1] = wheel
+    return forces
+
+
+@jit
 def combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, params, road_friction):
-    """Lateral axle forces [N] under braking: the saturated linear law of Eq. 4 per wheel,
-    within a friction ellipse shared with the brake force.
+    """Lateral axle forces [N] under braking or traction: the saturated linear law of Eq. 4
+    per wheel, within a friction ellipse shared with the longitudinal force ``brake``.
 
     Wheel i of an axle has the cornering stiffness C_axle F_z,i / F_z,axle (load-proportional)
     and the lateral limit sqrt((mu_R F_z,i)^2 - F_x,i^2) (the friction ellipse, e.g.
@@ -141,38 +162,66 @@ def pose_rates(heading, vx, vy, yaw_rate):
     return c * vx - s * vy, s * vx + c * vy, yaw_rate
 
 
-@jit
-def tire_forces(state, steer, pressures, params, road_friction, slip_model):
-    """The road's forces on the car in Eqs. 3-5: (F_yf, F_yr [N] lateral per axle, sum F_xi
-    [N] longitudinal, -sum y_i F_xi [N m] yaw moment of the brake forces), body frame.
+LOAD_TRANSFER_ITERATIONS = 30  # at most; 1e-6 N is reached in under 15
 
-    Without braking the axle forces are the paper's saturated law (``axle_forces``); with
-    braking, the per-wheel combined-slip law (``combined_slip_axle_forces``) on the wheel
-    loads with load transfer.
+
+@jit
+def _longitudinal_forces(vx, yaw_rate, pressures, drive_force, loads, params, road_friction):
+    """Brake force plus traction of each wheel [N], at most mu_R F_z either way."""
+    forces = brake_forces(vx, yaw_rate, pressures, loads, params, road_friction) \
+        + drive_forces(drive_force, params.drive_front_share, loads, road_friction)
+    for i in range(4):
+        limit = road_friction * loads[i]
+        forces[i] = min(limit, max(-limit, forces[i]))
+    return forces
+
+
+@jit
+def tire_forces(state, steer, pressures, drive_force, params, road_friction, slip_model):
+    """The road's forces on the car in Eqs. 3-5: (F_yf, F_yr [N] lateral per axle, sum F_xi
+    [N] longitudinal, -sum y_i F_xi [N m] yaw moment of the longitudinal forces), body frame.
+
+    Without braking or traction the axle forces are the paper's saturated law
+    (``axle_forces``). With them, per wheel: brake forces (``brake_forces``) plus traction
+    (``drive_forces``; drive_force [N] is the demand, along body x), at most mu_R F_z, on the
+    wheel loads with load transfer, and the combined-slip lateral law
+    (``combined_slip_axle_forces``).
     """
     p = params
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
     front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
-    if not (pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0
-            or pressures[3] > 0.0):
+    braking = pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 \
+        or pressures[3] > 0.0
+    if not braking and drive_force <= 0.0:
         return front, rear, 0.0, 0.0
     mass = p.mass_rolling + p.mass_nonrolling
-    static = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, 0.0)
-    brake = brake_forces(vx, r, pressures, static, p, road_friction)
-    brake_x = brake[0] + brake[1] + brake[2] + brake[3]
-    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, brake_x / mass,
+    # the wheel loads depend on the longitudinal forces (load transfer M a_x h_CG / L) and
+    # these on the loads at the friction limit: the fixed point, a contraction of factor
+    # mu_R h_CG / L < 1, to 1e-6 N
+    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0,
                         (front + rear) / mass)
-    brake = brake_forces(vx, r, pressures, loads, p, road_friction)
-    brake_x = brake[0] + brake[1] + brake[2] + brake[3]
+    total = 0.0
+    longitudinal = np.zeros(4)
+    for _ in range(LOAD_TRANSFER_ITERATIONS):
+        longitudinal = _longitudinal_forces(vx, r, pressures, drive_force, loads, p,
+                                            road_friction)
+        previous = total
+        total = longitudinal[0] + longitudinal[1] + longitudinal[2] + longitudinal[3]
+        loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, total / mass,
+                            (front + rear) / mass)
+        if abs(total - previous) < 1e-6:
+            break
+    longitudinal = _longitudinal_forces(vx, r, pressures, drive_force, loads, p, road_friction)
+    total = longitudinal[0] + longitudinal[1] + longitudinal[2] + longitudinal[3]
     half = 0.5 * p.track_width
-    brake_moment = -half * (brake[0] - brake[1] + brake[2] - brake[3])
+    moment = -half * (longitudinal[0] - longitudinal[1] + longitudinal[2] - longitudinal[3])
     alpha_front = slip_angle(vx, vy + p.a * r, steer, slip_model)
     alpha_rear = slip_angle(vx, vy - p.b * r, 0.0, slip_model)
-    front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, brake, loads, p,
+    front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, longitudinal, loads, p,
                                             road_friction)
-    return front, rear, brake_x, brake_moment
+    return front, rear, total, moment
 
 
 @jit
@@ -201,14 +250,14 @@ def load_transfer_ratio(roll_angle, roll_rate, lateral_tire_force, params):
 
 @jit
 def four_dof_derivatives(
-    state, steer, pressures, force_x, force_y, point_x, point_y, point_z, params, road_friction,
-    slip_model
+    state, steer, pressures, drive_force, force_x, force_y, point_x, point_y, point_z, params,
+    road_friction, slip_model
 ):
     """Time derivative of a VehicleState under the 4-DOF model (Eqs. 3-6), with braking.
 
     state: VehicleState; steer [rad]: front road-wheel angle; pressures: brake pressures
-    (FL, FR, RL, RR) [Pa]; force_x, force_y [N]: external (impact) force in the body frame at
-    (point_x, point_y, point_z) [m] from the CG, z up.
+    (FL, FR, RL, RR) [Pa]; drive_force [N]: traction demand; force_x, force_y [N]: external
+    (impact) force in the body frame at (point_x, point_y, point_z) [m] from the CG, z up.
 
       M (dvx - vy r)                 = F_x + sum F_xi                                     (3)
       M (dvy + vx r) - m_R h dp      = F_y + F_yf + F_yr                                  (4)
@@ -225,8 +274,8 @@ def four_dof_derivatives(
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
-    front, rear, brake_x, brake_moment = tire_forces(state, steer, pressures, p, road_friction,
-                                                     slip_model)
+    front, rear, brake_x, brake_moment = tire_forces(state, steer, pressures, drive_force, p,
+                                                     road_friction, slip_model)
     dvx = vy * r + (force_x + brake_x) / mass
     rhs_y = force_y + front + rear - mass * vx * r
     rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear + brake_moment

@@ -187,21 +187,29 @@ def tire_forces(state, steer, pressures, drive_force, params, road_friction, sli
     wheel loads with load transfer, and the combined-slip lateral law
     (``combined_slip_axle_forces``).
     """
+    front, rear = axle_forces(state.vx, state.vy, state.yaw_rate, steer, params,
+                              road_friction, slip_model)
+    if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0 \
+            or drive_force > 0.0:
+        return _tire_forces_with_longitudinal(state, steer, pressures, drive_force, params,
+                                              road_friction, slip_model, front + rear)
+    return front, rear, 0.0, 0.0
+
+
+@jit
+def _tire_forces_with_longitudinal(state, steer, pressures, drive_force, params, road_friction,
+                                   slip_model, lateral):
+    """tire_forces with brake or drive forces. lateral [N]: F_yf + F_yr of Eq. 4, for the
+    lateral load transfer."""
     p = params
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
-    front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
-    braking = pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 \
-        or pressures[3] > 0.0
-    if not braking and drive_force <= 0.0:
-        return front, rear, 0.0, 0.0
     mass = p.mass_rolling + p.mass_nonrolling
     # the wheel loads depend on the longitudinal forces (load transfer M a_x h_CG / L) and
     # these on the loads at the friction limit: the fixed point, a contraction of factor
     # mu_R h_CG / L < 1, to 1e-6 N
-    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0,
-                        (front + rear) / mass)
+    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, lateral / mass)
     total = 0.0
     longitudinal = np.zeros(4)
     for _ in range(LOAD_TRANSFER_ITERATIONS):
@@ -210,7 +218,7 @@ def tire_forces(state, steer, pressures, drive_force, params, road_friction, sli
         previous = total
         total = longitudinal[0] + longitudinal[1] + longitudinal[2] + longitudinal[3]
         loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, total / mass,
-                            (front + rear) / mass)
+                            lateral / mass)
         if abs(total - previous) < 1e-6:
             break
     longitudinal = _longitudinal_forces(vx, r, pressures, drive_force, loads, p, road_friction)
@@ -274,8 +282,14 @@ def four_dof_derivatives(
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
-    front, rear, brake_x, brake_moment = tire_forces(state, steer, pressures, drive_force, p,
-                                                     road_friction, slip_model)
+    # the road's forces: tire_forces, written out here because the call through it costs
+    # 12 % of the whole run (46 against 53 ns per evaluation; numba does not inline it)
+    front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
+    brake_x = brake_moment = 0.0
+    if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0 \
+            or drive_force > 0.0:
+        front, rear, brake_x, brake_moment = _tire_forces_with_longitudinal(
+            state, steer, pressures, drive_force, p, road_friction, slip_model, front + rear)
     dvx = vy * r + (force_x + brake_x) / mass
     rhs_y = force_y + front + rear - mass * vx * r
     rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear + brake_moment

@@ -11,7 +11,6 @@ without ESC or driver, for several throttle demands (docs/drivetrain.md).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
+from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
 COMMON = {"speed": 50 * MPH, "pursuer_steering_after_contact": "release",
@@ -63,11 +63,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
                "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases}
-    (out / "drivetrain_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    with (out / "drivetrain.csv").open("w") as stream:
-        stream.write(",".join(cases[0]) + "\n")
-        for case in cases:
-            stream.write(",".join(str(v) for v in case.values()) + "\n")
+    write_cases(out, "drivetrain", summary)
     _plot_outcomes(cases, out)
     _plot_series(series, out)
     return summary

@@ -10,7 +10,6 @@ not the rollover that may follow (docs/rollover.md).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
+from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
 VEHICLES = ("big_sedan", "suv")
@@ -64,11 +64,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
                                for v in vehicles for mu in frictions},
         "cases": cases,
     }
-    (out / "rollover_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    with (out / "rollover.csv").open("w") as stream:
-        stream.write(",".join(cases[0]) + "\n")
-        for case in cases:
-            stream.write(",".join(str(v) for v in case.values()) + "\n")
+    write_cases(out, "rollover", summary)
     _plot_peaks(summary, out)
     _plot_series(series, out)
     return summary

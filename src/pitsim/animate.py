@@ -15,13 +15,16 @@ from matplotlib.patches import Polygon  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR  # noqa: E402
 
+FOLLOW_WIDTH = 60.0  # [m], the widest view shown whole; wider runs follow the target
+
 
 def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: float = 0.5,
-                dpi: int = 80) -> Path:
+                dpi: int = 80, label: str = "") -> Path:
     """Write a GIF of the run from just before the steering to the end: both outlines (front
     edges heavy), their CG trails, the contact force and the target's yaw rate.
 
-    frame_interval [s of simulated time per frame]; speed: playback speed (0.5 = half speed).
+    frame_interval [s of simulated time per frame]; speed: playback speed (0.5 = half speed);
+    label: added to the title (e.g. the case of a study).
     """
     s = result.scenario
     t0 = max(0.0, s.steer_start - 0.3)
@@ -35,9 +38,14 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
     margin = 4.0
     width = xs.max() - xs.min() + 2 * margin
     height = ys.max() - ys.min() + 2 * margin
+    # a long run (an ESC study drives 100 m) is followed by a window on the target, so that
+    # the cars stay large enough to see
+    follow = width > FOLLOW_WIDTH
+    if follow:
+        width = FOLLOW_WIDTH
     fig, ax = plt.subplots(figsize=(10, float(np.clip(10 * height / width + 1.2, 3.5, 8.0))),
                            layout="constrained")
-    ax.set_xlim(xs.min() - margin, xs.max() + margin)
+    ax.set_xlim(xs.min() - margin, xs.min() - margin + width)
     ax.set_ylim(ys.min() - margin, ys.max() + margin)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("X along the road [m]")
@@ -52,8 +60,8 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
         trails.append(ax.plot([], [], color=color, lw=1, ls="--")[0])
     text = ax.text(0.01, 0.98, "", transform=ax.transAxes, va="top", family="monospace",
                    fontsize=9)
-    title = (f"PIT at {s.speed / 0.44704:.0f} mph: target (blue) struck by the pursuer (red); "
-             f"{speed:g}x speed")
+    title = (f"PIT at {s.speed / 0.44704:.0f} mph{', ' + label if label else ''}: target (blue) "
+             f"struck by the pursuer (red); {speed:g}x speed")
     ax.set_title(title, fontsize=10)
 
     def draw(frame):
@@ -67,6 +75,10 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
             front.set_data(corners[[3, 0], 0], corners[[3, 0], 1])
             trail.set_data(track.X[shown & (result.time <= result.time[i])],
                            track.Y[shown & (result.time <= result.time[i])])
+        if follow:
+            left = float(np.clip(result.target.X[i] - 0.5 * width, xs.min() - margin,
+                                 xs.max() + margin - width))
+            ax.set_xlim(left, left + width)
         force = result.contact_force[i]
         for body in bodies:
             body.set_edgecolor(CONTACT_COLOR if force > 0 else body.get_facecolor()[:3])

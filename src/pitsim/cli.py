@@ -344,12 +344,14 @@ def figures(
 def esc(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-esc"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+    animate: Annotated[bool, typer.Option(
+        "--animate", help="also a GIF of each case (about a minute)")] = False,
 ) -> None:
     """The ESC study of figures 10-13: a mild and a severe PIT at 50 mph, target ESC on and
     off, skilled driver. Writes the figures and esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    made = esc_study(out)
+    made = esc_study(out, animate=animate)
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")

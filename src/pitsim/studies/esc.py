@@ -142,8 +142,9 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
     return save_figure(fig, out, f"fig{number}_{severity}_responses")
 
 
-def esc_study(out: str | Path) -> dict:
-    """Run the four cases; write Figs. 10-13 (PNG, SVG) and esc_summary.json into ``out``."""
+def esc_study(out: str | Path, animate: bool = False) -> dict:
+    """Run the four cases; write Figs. 10-13 (PNG, SVG) and esc_summary.json into ``out``,
+    and with ``animate`` a GIF of each case (mild_esc_on.gif, ...)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {(sev, esc): simulate(esc_scenario(sev, esc))
@@ -157,6 +158,13 @@ def esc_study(out: str | Path) -> dict:
     tmp = out / ".esc_summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     tmp.replace(out / "esc_summary.json")
+    if animate:
+        from pitsim.animate import animate_run
+
+        for (sev, esc), result in results.items():
+            outcome = "spins out" if result.metrics.spin_out else "recovers"
+            figures.append(animate_run(result, out / f"{sev}_esc_{esc}.gif", speed=1.0,
+                                       label=f"{sev} PIT, ESC {esc}: {outcome}"))
     return {"summary": summary, "results": results, "figures": figures}
 
 

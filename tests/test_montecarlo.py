@@ -97,8 +97,16 @@ def test_statistics_and_confidence_intervals(reference, tmp_path):
     lo, hi = stats["p_peak_j_above"]["ci95"]
     assert stats["p_peak_j_above"]["estimate"] == pytest.approx(share)
     assert lo <= share <= hi
+    for flag in ("spin_out", "wheel_lift"):
+        share = float(reference[flag].mean())
+        assert stats[f"p_{flag}"]["estimate"] == pytest.approx(share)
+        lo, hi = stats[f"p_{flag}"]["ci95"]
+        assert lo <= share <= hi
     # Wilson interval, a textbook value: 50 of 100 -> [0.404, 0.596]
     assert wilson_interval(50, 100) == pytest.approx((0.4038, 0.5962), abs=1e-4)
+    # none and all: the bound at the end is exact, the other z^2 / (n + z^2)
+    assert wilson_interval(0, 100) == (0.0, pytest.approx(1.959964**2 / (100 + 1.959964**2)))
+    assert wilson_interval(100, 100)[1] == 1.0
 
 
 def test_time_series_only_when_asked_for(tmp_path):

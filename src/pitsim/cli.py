@@ -316,11 +316,14 @@ def study_montecarlo(
         return
     p = stats["p_spin_out"]
     q = stats["p_peak_j_above"]
+    lift = stats["p_wheel_lift"]
     console.print(f"{stats['succeeded']} of {stats['cases']} cases succeeded "
                   f"({stats['failed']} without result)")
     console.print(f"P(spin-out) = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
                   f"{p['ci95'][1]:.4f}); P(peak J > {q['threshold_m_s']:g} m/s) = "
                   f"{q['estimate']:.4f} (95 % CI {q['ci95'][0]:.4f}-{q['ci95'][1]:.4f})")
+    console.print(f"P(two-wheel lift) = {lift['estimate']:.4f} (95 % CI "
+                  f"{lift['ci95'][0]:.4f}-{lift['ci95'][1]:.4f})")
     console.print(f"wrote {out}/results.zarr, statistics.json, histograms.png"
                   + (", risk_map.png" if chosen else ""))
 

@@ -330,12 +330,14 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) \
         / (1 + z * z / trials)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    low = 0.0 if successes == 0 else max(0.0, centre - half)  # exact at the ends, where
+    high = 1.0 if successes == trials else min(1.0, centre + half)  # rounding leaves 1e-19
+    return (low, high)
 
 
 def statistics(store: str | Path, j_threshold: float) -> dict:
-    """Distribution of every metric, the probability of spin-out and of J above a threshold
-    [m/s], with 95 % confidence intervals, over the finished cases."""
+    """Distribution of every metric, the probability of spin-out, of two-wheel lift and of J
+    above a threshold [m/s], with 95 % confidence intervals, over the finished cases."""
     import zarr
 
     group = zarr.open_group(str(store), mode="r")
@@ -354,10 +356,11 @@ def statistics(store: str | Path, j_threshold: float) -> dict:
             "min": float(values.min()), "p5": float(q[0]), "p25": float(q[1]),
             "median": float(q[2]), "p75": float(q[3]), "p95": float(q[4]),
             "max": float(values.max())}
-    spins = int(group["spin_out"][:][ok].sum())
+    for flag in ("spin_out", "wheel_lift"):
+        count = int(group[flag][:][ok].sum())
+        result[f"p_{flag}"] = {"estimate": count / n_ok if n_ok else math.nan,
+                               "ci95": wilson_interval(count, n_ok)}
     above = int((group["peak_j_m_s"][:][ok] > j_threshold).sum())
-    result["p_spin_out"] = {"estimate": spins / n_ok if n_ok else math.nan,
-                            "ci95": wilson_interval(spins, n_ok)}
     result["p_peak_j_above"] = {"threshold_m_s": j_threshold,
                                 "estimate": above / n_ok if n_ok else math.nan,
                                 "ci95": wilson_interval(above, n_ok)}

@@ -67,7 +67,7 @@ class Metrics:
 assert len(RunSummary._fields) == len(Metrics.__dataclass_fields__)
 
 
-def metrics_of(raw, target_params: VehicleParams, options) -> Metrics:
-    """Metrics of a successful core run (pitsim.core.engine.RunOutput); options: the run's
-    ModelOptions (road friction and tire law, for the load transfer)."""
-    return Metrics.from_summary(run_summary(raw, target_params, options))
+def metrics_of(raw, target_params: VehicleParams, load_transfer: np.ndarray) -> Metrics:
+    """Metrics of a successful core run (pitsim.core.engine.RunOutput); load_transfer: its
+    target's LTR series (pitsim.core.measures.load_transfer_series)."""
+    return Metrics.from_summary(run_summary(raw, target_params, load_transfer))

@@ -255,8 +255,8 @@ def simulate(scenario: Scenario | None = None) -> Result:
                 yaw_weight(target_track.vx, params))
     gap = raw.gap[:n].copy()
     options = inputs[2]
-    metrics = metrics_of(raw, params, options)
     load_transfer = load_transfer_series(raw, params, options)
+    metrics = metrics_of(raw, params, load_transfer)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
                   metrics, load_transfer)

@@ -6,7 +6,7 @@ from numba import njit, prange
 
 from pitsim.core._jit import JIT_OPTIONS
 from pitsim.core.engine import ManeuverParams, run_maneuver
-from pitsim.core.measures import RunSummary, run_summary
+from pitsim.core.measures import RunSummary, load_transfer_series, run_summary
 from pitsim.core.types import (
     DriverParams,
     EscParams,
@@ -72,7 +72,7 @@ def run_batch(rows):
         raw = run_maneuver(maneuver, coefficients, target, pursuer, options, esc, driver)
         status[i] = raw.status
         if raw.status == 0:
-            s = run_summary(raw, target, options)
+            s = run_summary(raw, target, load_transfer_series(raw, target, options))
             for j in range(N_SUMMARY):
                 summaries[i, j] = s[j]
     return status, summaries

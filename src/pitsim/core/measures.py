@@ -65,8 +65,9 @@ def load_transfer_series(raw, target_params, options):
 
 
 @jit
-def run_summary(raw, target_params, options):
-    """RunSummary of a RunOutput (pitsim.core.engine) whose status is OK."""
+def run_summary(raw, target_params, load_transfer):
+    """RunSummary of a RunOutput (pitsim.core.engine) whose status is OK; load_transfer: its
+    ``load_transfer_series``."""
     n = raw.n_samples
     contacts = raw.contacts
     peak_yaw = 0.0
@@ -79,7 +80,7 @@ def run_summary(raw, target_params, options):
     peak_ltr_time = raw.time[0]
     heading_0 = raw.target[0, 2]
     for k in range(n):
-        ltr = abs(target_load_transfer(raw, k, target_params, options))
+        ltr = abs(load_transfer[k])
         if ltr > peak_ltr:
             peak_ltr = ltr
             peak_ltr_time = raw.time[k]

@@ -159,3 +159,15 @@ def test_collision_solve_that_cannot_converge_is_a_clear_error(tmp_path):
     bad = tmp_path / "impact.toml"
     bad.write_text(text)
     one_clear_error(pitsim("impact", bad), "did not converge")
+
+
+def test_version_and_short_help():
+    from importlib.metadata import version
+
+    proc = pitsim("--version")
+    assert proc.returncode == 0
+    assert proc.stdout.strip() == f"pitsim {version('pitsim')}"
+    for args in (("-h",), ("run", "-h"), ("study", "-h"), ("study", "grid", "-h")):
+        proc = pitsim(*args)
+        assert proc.returncode == 0, (args, proc.stderr)
+        assert proc.stdout.startswith("Usage: "), args

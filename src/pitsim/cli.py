@@ -36,8 +36,25 @@ def _keys_epilog() -> str:
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")]
 
+_HELP_OPTIONS = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  context_settings=_HELP_OPTIONS,
                   help="Vehicle dynamics of the Precision Immobilization Technique (PIT).")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from pitsim import __version__
+
+        print(f"pitsim {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: Annotated[bool, typer.Option(
+        "--version", "-V", is_eager=True, callback=_print_version,
+        help="print pitsim's version and exit")] = False) -> None:
+    """Vehicle dynamics of the Precision Immobilization Technique (PIT)."""
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -211,7 +228,7 @@ def impact(
         f"residual {s['residual']:.1e}")
 
 
-study_app = typer.Typer(no_args_is_help=True, help="Parameter studies over scenario keys.")
+study_app = typer.Typer(no_args_is_help=True, context_settings=_HELP_OPTIONS, help="Parameter studies over scenario keys.")
 app.add_typer(study_app, name="study")
 
 

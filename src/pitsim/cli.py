@@ -18,7 +18,13 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from pitsim.config import ConfigError, load_scenario, parse_assignment, scenario_help
+from pitsim.config import (
+    ConfigError,
+    load_scenario,
+    parse_assignment,
+    scenario_help,
+    to_toml,
+)
 
 console = Console()
 err_console = Console(stderr=True)
@@ -147,7 +153,8 @@ def _summary_table(result) -> Table:
 @app.command(epilog=_keys_epilog())
 def run(
     scenario: Annotated[Path | None, typer.Argument(
-        help="scenario TOML file; omitted: the paper's nominal case")] = None,
+        help="scenario TOML file (or a run's summary.json); omitted: the paper's nominal "
+             "case")] = None,
     assignments: SetOption = None,
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-out"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
@@ -173,6 +180,7 @@ def run(
     except OSError as exc:
         _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
     _write_json(out / "summary.json", result.summary())
+    _write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
     _write_csv(out / "timeseries.csv", result.timeseries())
     _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
     _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
@@ -182,7 +190,8 @@ def run(
         _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
     if not quiet:
         console.print(_summary_table(result))
-        console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")
+        console.print(f"wrote {out}/summary.json, scenario.toml, timeseries.csv, "
+                      f"trajectory.png, states.png", soft_wrap=True)
 
 
 @app.command()
@@ -228,7 +237,8 @@ def impact(
         f"residual {s['residual']:.1e}")
 
 
-study_app = typer.Typer(no_args_is_help=True, context_settings=_HELP_OPTIONS, help="Parameter studies over scenario keys.")
+study_app = typer.Typer(no_args_is_help=True, context_settings=_HELP_OPTIONS,
+                        help="Parameter studies over scenario keys.")
 app.add_typer(study_app, name="study")
 
 

@@ -9,15 +9,26 @@ problem naming the key and its allowed range.
 from __future__ import annotations
 
 import difflib
+import json
 import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
+from numbers import Real
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import annotated_types
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+import tomli_w
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_serializer,
+    model_validator,
+)
 
 from pitsim.core.types import GRAVITY, VehicleParams
 from pitsim.units import from_si, to_si
@@ -35,10 +46,20 @@ class Unit:
     si: str
 
 
+class _InSI(float):
+    """A bare number already in SI (from a dump marked ``units = "SI"``): taken as it is."""
+
+
+def _convert(value: Any, input_unit: str, si_unit: str) -> Any:
+    if isinstance(value, _InSI) or value is None:
+        return float(value) if value is not None else None
+    return to_si(value, input_unit, si_unit)
+
+
 def quantity(input_unit: str, si_unit: str | None = None) -> Any:
     """A float field given in ``input_unit`` (or a string with units) and stored in SI."""
     si = si_unit or input_unit
-    convert = BeforeValidator(lambda v: to_si(v, input_unit, si))
+    convert = BeforeValidator(lambda v: _convert(v, input_unit, si))
     return Annotated[float, Unit(input_unit, si), convert]
 
 
@@ -47,8 +68,28 @@ Seconds = quantity("s")
 Ratio = quantity("dimensionless")
 
 
+SI_MARKER = "units"  # a dump says ``units = "SI"``: its bare numbers are SI, not input units
+
+
 class _Model(BaseModel):
+    """A configuration model whose dumps round-trip exactly.
+
+    Bare numbers are read in each field's listed input unit (deg/s for a steering rate), but
+    values are stored in SI; so every dump carries ``units = "SI"``, and input that carries it
+    takes its bare numbers as SI. ``Model(**m.model_dump())`` and the same dump written to TOML
+    or given as ``--set`` pairs therefore give back the very same floats.
+    """
+
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read_si_marker(cls, data: Any) -> Any:
+        return take_si_marker(cls, data)
+
+    @model_serializer(mode="wrap")
+    def _write_si_marker(self, handler) -> dict:
+        return {**handler(self), SI_MARKER: "SI"}
 
 
 class Vehicle(_Model):
@@ -220,6 +261,32 @@ def _unit_of(field) -> Unit | None:
     return None
 
 
+def take_si_marker(model: type[BaseModel], data: Any) -> Any:
+    """``data`` without its ``units = "SI"`` marker, its bare quantities marked as SI."""
+    if not isinstance(data, dict) or SI_MARKER not in data:
+        return data
+    data = dict(data)
+    marker = data.pop(SI_MARKER)
+    if marker != "SI":
+        raise ValueError(f"{SI_MARKER} = {marker!r}: must be 'SI' (a dump's bare numbers are "
+                         f"SI) or left out (bare numbers in the listed units)")
+    for name, field in model.model_fields.items():
+        value = data.get(name)
+        if _has_unit(field) and isinstance(value, Real) and not isinstance(value, bool):
+            data[name] = _InSI(value)
+    return data
+
+
+def _has_unit(field) -> bool:
+    """Whether a field is a quantity, also inside ``Optional[...]``."""
+    def search(annotation) -> bool:
+        if any(isinstance(item, Unit) for item in getattr(annotation, "__metadata__", ())):
+            return True
+        return any(search(arg) for arg in get_args(annotation))
+
+    return _unit_of(field) is not None or search(field.annotation)
+
+
 def _bounds_text(field) -> str:
     unit = _unit_of(field)
     shown = unit.input if unit and unit.input != "dimensionless" else ""
@@ -348,12 +415,36 @@ def load_scenario(path: str | Path | None = None, overrides: dict | None = None)
     data: dict = {}
     where = "scenario"
     if path is not None:
-        data = read_toml(path)
+        data = read_scenario_file(path)
         where = f"scenario {path}"
-    data.update(overrides or {})
+    try:  # a file in SI (a dump) and --set pairs in the listed units, or the other way round
+        data = {**take_si_marker(Scenario, data), **take_si_marker(Scenario, overrides or {})}
+    except ValueError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
     if overrides and path is None:
         where = "--set"
     return _validate(Scenario, data, where)
+
+
+def read_scenario_file(path: str | Path) -> dict:
+    """A scenario TOML file, or the ``scenario`` of a run's summary.json."""
+    if Path(path).suffix.lower() != ".json":
+        return read_toml(path)
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{path}: not a readable JSON file ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("scenario", data), dict):
+        raise ConfigError(f"{path}: expected a scenario or a summary.json with a 'scenario'")
+    return data.get("scenario", data)
+
+
+def to_toml(model: BaseModel) -> str:
+    """The model as TOML that loads back to the very same values (SI, marked ``units``)."""
+    values = model.model_dump(exclude_none=True)  # TOML has no null: None is the default
+    header = (f"# {type(model).__name__} written by pitsim: bare numbers are SI (m, s, kg, rad; "
+              f"speeds m/s, rates rad/s), as {SI_MARKER} = \"SI\" says.\n")
+    return header + tomli_w.dumps(values)
 
 
 def scenario_help() -> list[tuple[str, str, str, str]]:

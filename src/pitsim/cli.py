@@ -78,16 +78,21 @@ def _write_atomic(path: Path, writer) -> None:
 
 def _write_json(path: Path, data: dict) -> None:
     def write(tmp: Path) -> None:
-        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        tmp.write_text(_json_text(data, indent=2) + "\n")
 
     _write_atomic(path, write)
+
+
+def _json_text(data, indent: int | None = None) -> str:
+    """Strict JSON: a non-finite number becomes null (JSON has no Infinity or NaN)."""
+    from pitsim.reconstruction import finite
+
+    return json.dumps(finite(data), indent=indent, allow_nan=False, default=_json_default)
 
 
 def _json_default(value):
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
     raise TypeError(f"cannot write {type(value)} to JSON")
 
 
@@ -170,45 +175,154 @@ def run(
 
 @app.command()
 def impact(
-    case: Annotated[Path, typer.Argument(help="impact TOML file (see examples/impact.toml)")],
+    case: Annotated[Path, typer.Argument(help=(
+        "impact TOML file (one impact, see examples/impact_barrier.toml) or case table CSV "
+        "(the columns of pitsim/validation/impact_tests.csv, one impact a row)"))],
     as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+    out: Annotated[Path, typer.Option("--out", help=(
+        "case table: the folder for results.csv"))] = Path("pitsim-impact"),
 ) -> None:
-    """Solve the collision model of equations 7-14 alone for given pre-impact states."""
+    """Solve one impact, or every row of a case table, and report what it did to each car:
+    velocity change, principal direction of force, yaw-rate change, impulse and energy.
+    A case table writes DIR/results.csv; a bad row is reported by case and column, the others
+    are still computed, and the exit code is then 2."""
+    if case.suffix.lower() == ".csv":
+        _impact_table(case, out, as_json)
+        return
     from pitsim.config import load_impact_case
-    from pitsim.simulate import solve_impact_case
+    from pitsim.reconstruction import solve_impact_case
 
     try:
         result = solve_impact_case(load_impact_case(case))
     except ConfigError as exc:
         _fail(str(exc))
     if as_json:
-        console.print_json(json.dumps(result, default=_json_default))
+        print(_json_text(result, indent=2))
         return
-    table = Table(title=f"Collision model: {case}")
-    table.add_column("quantity")
-    table.add_column("target", justify="right")
-    table.add_column("pursuer", justify="right")
-    table.add_column("unit")
+    console.print(_impact_table_of(result, f"Impact: {case}"))
+    r = result["ratio"]
+    percent = r["percent_of_critical"]
+    console.print(
+        f"{result['model']}: Pn = {result['normal_impulse_N_s']:.1f} N s, Pt = "
+        f"{result['tangential_impulse_N_s']:.1f} N s; impulse ratio {r['ratio_used']:.4g} "
+        f"({r['branch']}; critical ratio mu0 = {_number(r['critical_ratio'], '.4g')}, "
+        f"{_number(percent, '.1f')} % of it); energy dissipated "
+        f"{result['energy_dissipated_J'] / 1000:.2f} kJ", highlight=False)
+    if result["peak_force_N"] is not None:
+        s = result["solver"]
+        console.print(f"peak force (half-sine) = {result['peak_force_N'] / 1000:.2f} kN; "
+                      f"Newton: {s['iterations']} iterations, residual {s['residual']:.1e}")
+
+
+def _number(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _impact_table_of(result: dict, title: str) -> Table:
+    """Pre/post motion and what the impact did, for both cars."""
     t, p = result["target"], result["pursuer"]
+    table = Table(title=title)
+    table.add_column("quantity")
+    table.add_column(f"car 1: {t['name']}", justify="right")
+    table.add_column(f"car 2: {p['name']}", justify="right")
+    table.add_column("unit")
+    deg = 180 / math.pi
     for key, label, unit, scale in (
             ("vx", "vx", "m/s", 1.0), ("vy", "vy", "m/s", 1.0),
-            ("yaw_rate", "yaw rate", "deg/s", 180 / math.pi),
-            ("roll_rate", "roll rate", "deg/s", 180 / math.pi)):
-        table.add_row(f"pre  {label}", f"{t['pre'][key] * scale:.4f}",
-                      f"{p['pre'][key] * scale:.4f}", unit)
-        table.add_row(f"post {label}", f"{t['post'][key] * scale:.4f}",
-                      f"{p['post'][key] * scale:.4f}", unit)
-    table.add_row("impulse x (own frame)", f"{t['impulse_x_N_s']:.2f}",
-                  f"{p['impulse_x_N_s']:.2f}", "N s")
-    table.add_row("impulse y (own frame)", f"{t['impulse_y_N_s']:.2f}",
-                  f"{p['impulse_y_N_s']:.2f}", "N s")
-    console.print(table)
-    s = result["solver"]
-    console.print(
-        f"Pn = {result['normal_impulse_N_s']:.2f} N s, Pt = "
-        f"{result['tangential_impulse_N_s']:.2f} N s, peak force (half-sine) = "
-        f"{result['peak_force_N'] / 1000:.2f} kN; Newton: {s['iterations']} iterations, "
-        f"residual {s['residual']:.1e}")
+            ("yaw_rate", "yaw rate", "deg/s", deg), ("roll_rate", "roll rate", "deg/s", deg)):
+        for when in ("pre", "post"):
+            table.add_row(f"{when:<4} {label}", f"{t[when][key] * scale:.4f}",
+                          f"{p[when][key] * scale:.4f}", unit)
+    rows = (("delta-V x (car frame)", "delta_v_x_m_s", ".3f", "m/s"),
+            ("delta-V y (car frame)", "delta_v_y_m_s", ".3f", "m/s"),
+            ("|delta-V|", "delta_v_m_s", ".3f", "m/s"),
+            ("delta-V direction (ccw from +x)", "delta_v_direction_deg", ".1f", "deg"),
+            ("PDOF (clockwise from ahead)", "pdof_deg", ".1f", "deg"),
+            ("PDOF clock", "pdof_clock", "d", "o'clock"),
+            ("yaw-rate change", "delta_yaw_rate_deg_s", ".2f", "deg/s"),
+            ("impulse x (own frame)", "impulse_x_N_s", ".1f", "N s"),
+            ("impulse y (own frame)", "impulse_y_N_s", ".1f", "N s"),
+            ("kinetic energy before", "kinetic_energy_before_J", ".0f", "J"),
+            ("kinetic energy after", "kinetic_energy_after_J", ".0f", "J"),
+            ("share of energy dissipated", "energy_dissipated_share_J", ".0f", "J"))
+    for label, key, spec, unit in rows:
+        table.add_row(label, _number(t[key], spec), _number(p[key], spec), unit)
+    return table
+
+
+def _impact_table(path: Path, out: Path, as_json: bool) -> None:
+    """pitsim impact CASES.csv: every row, results.csv, errors by case and column."""
+    from pitsim.reconstruction import solve_case_table
+    from pitsim.studies import write_rows
+
+    try:
+        rows, errors = solve_case_table(path)
+    except ConfigError as exc:
+        _fail(str(exc))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
+    _write_atomic(out / "results.csv", lambda tmp: write_rows(tmp, rows))
+    if as_json:
+        print(_json_text(rows, indent=2))
+    else:
+        table = Table(title=f"Impacts of {path}")
+        for column in ("case", "|dV1| m/s", "PDOF1 deg", "clock", "dyaw1 deg/s",
+                       "|dV2| m/s", "dyaw2 deg/s", "energy kJ"):
+            table.add_column(column, justify="left" if column == "case" else "right",
+                             no_wrap=column == "case")
+        for row in rows:
+            if row["error"]:
+                table.add_row(row["case_id"], "error", "", "", "", "", "", "")
+                continue
+            table.add_row(row["case_id"], f"{row['v1_dv_m_s']:.3f}",
+                          _number(row["v1_pdof_deg"], ".1f"), _number(row["v1_pdof_clock"], "d"),
+                          f"{row['v1_dyaw_rate_deg_s']:.2f}", f"{row['v2_dv_m_s']:.3f}",
+                          f"{row['v2_dyaw_rate_deg_s']:.2f}",
+                          f"{row['energy_dissipated_J'] / 1000:.1f}")
+        console.print(table)
+        console.print(f"wrote {out}/results.csv ({len(rows) - _failed(rows)} of {len(rows)} "
+                      f"cases computed)")
+    if errors:
+        _fail("\n".join(errors))
+
+
+def _failed(rows: list[dict]) -> int:
+    return sum(1 for row in rows if row["error"])
+
+
+@app.command()
+def validate(
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path(
+        "pitsim-validation"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Run the published crash tests shipped with pitsim (pitsim/validation/impact_tests.csv)
+    and compare: results.csv, validation.csv and .md (published vs computed |delta-V|, its
+    direction and the yaw-rate change, with errors), validation.png/svg and
+    validation_summary.json (median and largest errors, IIHS tests and analyses apart)."""
+    from pitsim.validation import run_validation
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
+    made = run_validation(out)
+    if quiet:
+        return
+    console.print(made["table"], markup=False, highlight=False)
+    for group, stats in made["summary"]["groups"].items():
+        console.print(
+            f"{group} ({stats['cases']} cars): |delta-V| error median "
+            f"{stats['dv_pct']['median']:.2f} %, largest {stats['dv_pct']['largest']:.2f} %; "
+            f"yaw-rate change error median {stats['dyaw_rate_deg_s']['median']:.2f} deg/s, "
+            f"largest {stats['dyaw_rate_deg_s']['largest']:.2f} deg/s"
+            + (f"; delta-V direction error median {stats['direction_deg']['median']:.2f} deg, "
+               f"largest {stats['direction_deg']['largest']:.2f} deg"
+               if stats.get("direction_deg") else ""), highlight=False)
+    console.print(f"wrote results.csv, validation.csv, validation.md, validation.png/svg and "
+                  f"validation_summary.json into {out}/")
 
 
 study_app = typer.Typer(no_args_is_help=True, help="Parameter studies over scenario keys.")

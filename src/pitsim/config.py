@@ -17,7 +17,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import annotated_types
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import (
+    AliasChoices,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+)
 
 from pitsim.core.types import GRAVITY, VehicleParams
 from pitsim.units import from_si, to_si
@@ -33,6 +40,16 @@ class Unit:
 
     input: str
     si: str
+
+
+@dataclass(frozen=True)
+class FileReference:
+    """Marks a string field that names a file (or a preset): a relative path inside a TOML
+    file is resolved from that file's folder (``resolve_file_keys``)."""
+
+
+FILE = FileReference()
+FileKey = Annotated[str, FILE]
 
 
 def quantity(input_unit: str, si_unit: str | None = None) -> Any:
@@ -173,11 +190,11 @@ class Scenario(_Model):
         "the pursuer keeps ramping its steering, holds the angle reached at contact, or "
         "releases the wheel back to centre at the same rate"))
     target_esc: OnOff = Field("off", description="the target's yaw-stability control (ESC)")
-    esc_file: str = Field("default", description=(
+    esc_file: FileKey = Field("default", description=(
         "ESC parameters: 'default' (pitsim/controllers/esc.toml) or a TOML file"))
     target_driver: DriverKind = Field("none", description=(
         "the target's driver after the contact: holds the steering, skilled, or panicking"))
-    driver_file: str = Field("default", description=(
+    driver_file: FileKey = Field("default", description=(
         "driver parameters: 'default' (pitsim/controllers/drivers.toml) or a TOML file with "
         "[skilled] and [panic] tables"))
     target_throttle: quantity("m/s^2") = Field(0.0, ge=0, le=10, description=(
@@ -188,8 +205,8 @@ class Scenario(_Model):
         "all (50:50)"))
     duration_after_contact: Seconds = Field(3.0, gt=0, le=600, description=(
         "simulated time after the first contact"))
-    target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
-    pursuer_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
+    target_vehicle: FileKey = Field("big_sedan", description="preset name or vehicle TOML file")
+    pursuer_vehicle: FileKey = Field("big_sedan", description="preset name or vehicle TOML file")
     time_step: Seconds = Field(2.5e-3, gt=0, le=0.01, description=(
         "RK4 integration step (divide control_period by it; docs/performance.md)"))
     output_interval: Seconds = Field(0.01, ge=0, le=1, description=(
@@ -249,13 +266,16 @@ def _bounds_text(field) -> str:
 
 
 def format_validation_error(exc: ValidationError, model: type[BaseModel], where: str,
-                            data: dict) -> str:
-    """One line per problem, naming the key, the value as given and what it allows."""
+                            data: dict, names: dict[str, str] | None = None) -> str:
+    """One line per problem, naming the key (as ``names`` calls it, e.g. a table column), the
+    value as given and what it allows."""
     lines = []
     known = list(model.model_fields)
     for err in exc.errors():
         name = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        field = model.model_fields.get(str(err["loc"][0])) if err["loc"] else None
+        if names and err["loc"] and str(err["loc"][0]) in names:
+            name = names[str(err["loc"][0])]
+        field = field_named(model, str(err["loc"][0])) if err["loc"] else None
         given = data.get(err["loc"][0], err.get("input")) if err["loc"] else err.get("input")
         kind = err["type"]
         if kind == "extra_forbidden":
@@ -275,6 +295,17 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], where:
         else:
             lines.append(f"{where}: {name} = {given!r}: {err['msg']}")
     return "\n".join(lines)
+
+
+def field_named(model: type[BaseModel], key: str):
+    """The field of ``model`` called ``key`` or accepting it as an alias (None if none)."""
+    if key in model.model_fields:
+        return model.model_fields[key]
+    for field in model.model_fields.values():
+        alias = field.validation_alias
+        if isinstance(alias, AliasChoices) and key in alias.choices:
+            return field
+    return None
 
 
 def _describe(field) -> str:
@@ -306,24 +337,84 @@ def read_toml(path: str | Path) -> dict:
 
 
 def vehicle_presets() -> list[str]:
-    """Names of the vehicle files shipped with pitsim."""
-    folder = resources.files("pitsim") / "vehicles"
+    """Names of the vehicle files shipped with pitsim (full vehicles, for ``pitsim run``)."""
+    return _presets(resources.files("pitsim") / "vehicles")
+
+
+def planar_presets() -> list[str]:
+    """Names of the planar bodies shipped with pitsim (mass and yaw inertia, for impacts)."""
+    return _presets(resources.files("pitsim") / "vehicles" / "planar")
+
+
+def _presets(folder) -> list[str]:
     return sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
                   if p.name.endswith(".toml"))
 
 
-def load_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle:
-    """A Vehicle from a preset name (``big_sedan``) or a TOML file path."""
+def resolve_file(value: Any, folder: Path) -> Any:
+    """A file named inside a TOML file, looked up in that file's folder.
+
+    A relative path that exists there becomes that path; one with a folder or a .toml suffix
+    that does not exist becomes the path looked at (so that the error names it); anything
+    else is kept as given: a preset name ("big_sedan", "default") or an absolute path.
+    """
+    if not isinstance(value, str) or not value.strip():
+        return value
+    path = Path(value).expanduser()
+    if path.is_absolute():
+        return str(path)
+    candidate = Path(folder) / path
+    if candidate.is_file() or len(path.parts) > 1 or path.suffix == ".toml":
+        return str(candidate)
+    return value
+
+
+def resolve_file_keys(model: type[BaseModel], data: dict, folder: Path) -> dict:
+    """``data`` with every file key of ``model`` (fields marked FILE) resolved from
+    ``folder`` (``resolve_file``): files named in a TOML are relative to its folder."""
+    out = dict(data)
+    for name, field in model.model_fields.items():
+        if FILE in field.metadata and name in out:
+            out[name] = resolve_file(out[name], folder)
+    return out
+
+
+def _vehicle_data(name_or_path: str, label: str) -> tuple[dict, str, bool]:
+    """(data, where, planar) of a preset (full first, then planar) or a vehicle file; a file
+    with a ``mass`` key is a planar body."""
+    folder = resources.files("pitsim") / "vehicles"
     if name_or_path in vehicle_presets():
-        text = (resources.files("pitsim") / "vehicles" / f"{name_or_path}.toml").read_text()
-        data = tomllib.loads(text)
-        where = f"{label} preset '{name_or_path}'"
-    elif Path(name_or_path).is_file():
+        text = (folder / f"{name_or_path}.toml").read_text()
+        return tomllib.loads(text), f"{label} preset '{name_or_path}'", False
+    if name_or_path in planar_presets():
+        text = (folder / "planar" / f"{name_or_path}.toml").read_text()
+        return tomllib.loads(text), f"{label} preset '{name_or_path}'", True
+    if Path(name_or_path).is_file():
         data = read_toml(name_or_path)
-        where = f"{label} file {name_or_path}"
-    else:
-        raise ConfigError(f"{label} = {name_or_path!r}: neither a preset "
-                          f"({', '.join(vehicle_presets())}) nor an existing file")
+        return data, f"{label} file {name_or_path}", "mass" in data
+    raise ConfigError(f"{label} = {name_or_path!r}: neither a preset "
+                      f"({', '.join(vehicle_presets() + planar_presets())}) nor an existing "
+                      f"file")
+
+
+def load_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle:
+    """A full Vehicle from a preset name (``big_sedan``) or a TOML file path."""
+    data, where, planar = _vehicle_data(name_or_path, label)
+    if planar:
+        raise ConfigError(
+            f"{where} is a planar body (mass and yaw inertia only, for pitsim impact): this "
+            f"needs a full vehicle with tire, roll and outline entries, e.g. "
+            f"{', '.join(vehicle_presets())}")
+    vehicle = _validate(Vehicle, data, where)
+    vehicle.check_consistency(where)
+    return vehicle
+
+
+def load_impact_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle | PlanarVehicle:
+    """A full Vehicle or a PlanarVehicle (mass and yaw inertia only) for an impact."""
+    data, where, planar = _vehicle_data(name_or_path, label)
+    if planar:
+        return _validate(PlanarVehicle, data, where)
     vehicle = _validate(Vehicle, data, where)
     vehicle.check_consistency(where)
     return vehicle
@@ -348,7 +439,7 @@ def load_scenario(path: str | Path | None = None, overrides: dict | None = None)
     data: dict = {}
     where = "scenario"
     if path is not None:
-        data = read_toml(path)
+        data = resolve_file_keys(Scenario, read_toml(path), Path(path).parent)
         where = f"scenario {path}"
     data.update(overrides or {})
     if overrides and path is None:
@@ -381,13 +472,32 @@ def scenario_help() -> list[tuple[str, str, str, str]]:
 Angle = quantity("deg", "rad")
 Rate = quantity("deg/s", "rad/s")
 Speed = quantity("m/s")
+Mass = quantity("kg")
+Inertia = quantity("kg*m^2")
+BARRIER = "barrier"
+
+
+class PlanarVehicle(_Model):
+    """A car as a rigid body in the plane, for an impulsive impact: mass and yaw inertia."""
+
+    name: str = "custom"
+    description: str = ""
+    source: str = Field("", description="where the values come from")
+    mass: Mass = Field(gt=0, le=1e5, description="total mass M")
+    yaw_inertia: Inertia = Field(gt=0, le=1e7, description="yaw inertia about the CG, I_zz")
 
 
 class ImpactCar(_Model):
-    """One car just before a collision, for ``pitsim impact``."""
+    """One car (or car 2 = a fixed barrier) just before a collision, for ``pitsim impact``."""
 
-    vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
-    vx: Speed = Field(gt=-70, le=70, description="longitudinal velocity, body frame")
+    vehicle: FileKey | None = Field(None, description=(
+        "preset name, vehicle TOML file, or 'barrier' (car 2 only); or give mass and "
+        "yaw_inertia"))
+    name: str = Field("", description="a label for the reports")
+    mass: Mass | None = Field(None, gt=0, le=1e5, description="total mass (planar body)")
+    yaw_inertia: Inertia | None = Field(None, gt=0, le=1e7, description=(
+        "yaw inertia about the CG (planar body)"))
+    vx: Speed | None = Field(None, ge=-70, le=70, description="longitudinal velocity, body frame")
     vy: Speed = Field(0.0, ge=-70, le=70, description="lateral velocity, body frame")
     yaw_rate: Rate = Field(0.0, ge=-20, le=20, description="yaw rate")
     roll_rate: Rate = Field(0.0, ge=-20, le=20, description="roll rate")
@@ -395,38 +505,131 @@ class ImpactCar(_Model):
     steer: Angle = Field(0.0, ge=-1.0, le=1.0, description="road-wheel angle at contact")
     steer_after: Angle | None = Field(None, ge=-1.0, le=1.0, description=(
         "road-wheel angle at the end of the window (default: steer)"))
-    contact_x: Meters = Field(ge=-10, le=10, description="contact point, body frame")
-    contact_y: Meters = Field(ge=-5, le=5, description="contact point, body frame")
+    contact_x: Meters | None = Field(None, ge=-10, le=10, description=(
+        "impact centre from the CG, body frame (x forward)"))
+    contact_y: Meters | None = Field(None, ge=-10, le=10, description=(
+        "impact centre from the CG, body frame (y left)"))
+    contact_distance: Meters | None = Field(None, ge=0, le=10, description=(
+        "impact centre: distance from the CG (with contact_angle)"))
+    contact_angle: Angle | None = Field(None, ge=-2 * math.pi, le=2 * math.pi, description=(
+        "impact centre: angle from the car's +x axis, counter-clockwise"))
     contact_z: Meters = Field(0.0, ge=-2, le=2, description="contact height above the CG")
+
+    @property
+    def is_barrier(self) -> bool:
+        return self.vehicle == BARRIER
+
+    def point(self) -> tuple[float, float]:
+        """The impact centre (x, y) [m] in the car's frame, Cartesian or from polar."""
+        if self.contact_distance is not None:
+            angle = self.contact_angle or 0.0
+            return (self.contact_distance * math.cos(angle),
+                    self.contact_distance * math.sin(angle))
+        return (self.contact_x or 0.0, self.contact_y or 0.0)
+
+
+RATIO_KEYS = ("tangential_ratio", "impulse_ratio", "impulse_ratio_pct_critical")
+DEFAULT_TANGENTIAL_RATIO = 0.12
 
 
 class ImpactCase(_Model):
-    """Inputs of the collision model (Eqs. 7-14) for ``pitsim impact``."""
+    """Inputs of one impact for ``pitsim impact``: car 1 (the target) struck by car 2 (the
+    pursuer) or car 1 into a fixed barrier."""
 
-    gamma: Angle = Field(ge=-2 * math.pi, le=2 * math.pi, description=(
-        "normal angle in the target frame, pursuer -> target"))
-    theta2: Angle = Field(ge=-2 * math.pi, le=2 * math.pi, description=(
-        "heading of the pursuer minus heading of the target"))
+    gamma: Angle = Field(validation_alias=AliasChoices("gamma", "normal_angle"),
+                         ge=-2 * math.pi, le=2 * math.pi, description=(
+        "normal angle in car 1's frame, the normal pointing from car 2 into car 1"))
+    theta2: Angle | None = Field(None, validation_alias=AliasChoices(
+        "theta2", "relative_heading"), ge=-2 * math.pi, le=2 * math.pi, description=(
+        "heading of car 2 minus heading of car 1 (0 for a barrier: its frame is car 1's)"))
     restitution: Ratio = Field(0.45, ge=0, le=1, description="coefficient of restitution e")
-    tangential_ratio: Ratio = Field(0.12, ge=0, le=1, description="mu = Pt/Pn")
-    collision_duration: Seconds = Field(0.1, ge=0, le=0.5, description="Delta t")
+    tangential_ratio: Ratio | None = Field(None, ge=0, allow_inf_nan=False, description=(
+        "friction bound mu of Brach's rule: the contact sticks if |mu_0| <= mu, else slides "
+        "with |Pt| = mu Pn (default 0.12 when no ratio is given)"))
+    impulse_ratio: Ratio | None = Field(None, allow_inf_nan=False, description=(
+        "signed impulse ratio Pt/Pn, Pt along the tangent t = n turned +90 deg"))
+    impulse_ratio_pct_critical: Ratio | None = Field(None, ge=0, le=100, description=(
+        "impulse ratio as a percentage of the critical ratio mu_0 (100: the contact point "
+        "stops sliding)"))
+    collision_duration: Seconds = Field(0.0, ge=0, le=0.5, description=(
+        "Delta t; 0 is the impulsive limit (rigid-body impact)"))
     road_friction: Ratio = Field(0.8, gt=0, le=1.5, description="mu_R")
     collision_model: CollisionModel = "consistent"
     impact_tire_law: ImpactTireLaw = "linear_increment"
     slip_model: SlipModel = "bounded"
-    target: ImpactCar
-    pursuer: ImpactCar
+    target: ImpactCar = Field(validation_alias=AliasChoices("target", "car1"))
+    pursuer: ImpactCar = Field(validation_alias=AliasChoices("pursuer", "car2"))
+
+    def ratio(self) -> tuple[str, float]:
+        """(which of RATIO_KEYS is given, its value); the default friction bound if none."""
+        for key in RATIO_KEYS:
+            value = getattr(self, key)
+            if value is not None:
+                return key, value
+        return "tangential_ratio", DEFAULT_TANGENTIAL_RATIO
+
+    def problems(self) -> list[tuple[tuple[str, ...], str]]:
+        """What the field ranges cannot say: (key path, message) for each problem."""
+        out: list[tuple[tuple[str, ...], str]] = []
+        given = [k for k in RATIO_KEYS if getattr(self, k) is not None]
+        if len(given) > 1:
+            out.append(((given[1],), f"give one impulse ratio, not {' and '.join(given)}"))
+        if self.target.is_barrier:
+            out.append((("target", "vehicle"), "the barrier must be car 2 (the pursuer)"))
+        for label, car in (("target", self.target), ("pursuer", self.pursuer)):
+            out += [((label, *key), text) for key, text in _car_problems(car)]
+        if not self.pursuer.is_barrier and self.theta2 is None:
+            out.append((("theta2",), "missing: the heading of car 2 minus that of car 1"))
+        return out
+
+
+def _car_problems(car: ImpactCar) -> list[tuple[tuple[str, ...], str]]:
+    out: list[tuple[tuple[str, ...], str]] = []
+    if car.is_barrier:
+        for key in ("mass", "yaw_inertia", "contact_distance", "contact_angle"):
+            if getattr(car, key) is not None:
+                out.append(((key,), "a barrier has no " + key.replace("_", " ")))
+        for key in ("vx", "vy", "yaw_rate"):
+            if getattr(car, key):
+                out.append(((key,), "a barrier is at rest: must be 0"))
+        return out
+    if car.vx is None:
+        out.append((("vx",), "missing: the longitudinal velocity before the impact"))
+    if car.vehicle is not None and (car.mass is not None or car.yaw_inertia is not None):
+        out.append((("mass",), "give either vehicle or mass and yaw_inertia, not both"))
+    elif car.vehicle is None:
+        for key in ("mass", "yaw_inertia"):
+            if getattr(car, key) is None:
+                out.append(((key,), "missing: give vehicle, or mass and yaw_inertia"))
+    cartesian = (car.contact_x, car.contact_y)
+    polar = (car.contact_distance, car.contact_angle)
+    if any(v is not None for v in cartesian) and any(v is not None for v in polar):
+        out.append((("contact_distance",), "give the impact centre as contact_x, contact_y "
+                                           "or as contact_distance, contact_angle, not both"))
+    else:
+        keys = (("contact_distance", "contact_angle")
+                if any(v is not None for v in polar) else ("contact_x", "contact_y"))
+        for key in keys:
+            if getattr(car, key) is None:
+                out.append(((key,), "missing: the impact centre from the car's CG"))
+    return out
 
 
 def load_impact_case(path: str | Path) -> ImpactCase:
-    """An ImpactCase from a TOML file (tables [target] and [pursuer])."""
+    """An ImpactCase from a TOML file (tables [target] and [pursuer], or [car1] and [car2]);
+    vehicle files named in it are looked up from its folder, then among the presets."""
     data = read_toml(path)
     where = f"impact file {path}"
-    for car in ("target", "pursuer"):
+    for car in ("target", "pursuer", "car1", "car2"):
         if isinstance(data.get(car), dict):
+            data[car] = resolve_file_keys(ImpactCar, data[car], Path(path).parent)
             _validate(ImpactCar, data[car], f"{where} [{car}]")
-    return _validate(ImpactCase, data, where)
-
+    case = _validate(ImpactCase, data, where)
+    problems = case.problems()
+    if problems:
+        raise ConfigError("\n".join(f"{where}: {'.'.join(key)}: {text}"
+                                    for key, text in problems))
+    return case
 
 
 # --- controllers: ESC and drivers -----------------------------------------------------------

@@ -154,8 +154,21 @@ class Result:
             "scenario_units": "SI (m, s, kg, rad); speeds m/s, rates rad/s",
             "target_vehicle": self.target_vehicle.model_dump(),
             "pursuer_vehicle": self.pursuer_vehicle.model_dump(),
-            "contacts": [c.as_dict() for c in self.contacts],
+            "contacts": [self._contact_dict(c) for c in self.contacts],
         }
+
+    def _contact_dict(self, contact: Contact) -> dict:
+        """Contact.as_dict, and for a collision-model contact what it did to each car
+        (pitsim.reconstruction.contact_outputs: target_delta_v_m_s, ..., energy)."""
+        out = contact.as_dict()
+        if contact.model == "collision_model":
+            from pitsim.reconstruction import contact_outputs
+
+            outcome = contact_outputs(contact, self.target_vehicle, self.pursuer_vehicle)
+            for car in ("target", "pursuer"):
+                out.update({f"{car}_{k}": v for k, v in outcome[car].items()})
+            out["energy_dissipated_J"] = outcome["energy_dissipated_J"]
+        return out
 
     def timeseries(self, interval: float | None = None) -> dict[str, np.ndarray]:
         """Named columns for timeseries.csv, sampled every ``interval`` seconds (0: all)."""
@@ -292,69 +305,6 @@ def _check_status(raw, scenario: Scenario) -> None:
             f"more than {MAX_CONTACTS} contacts: the cars stay locked together; shorten "
             f"duration_after_contact or use pursuer_steering_after_contact = 'hold'")
     raise SimulationError(f"the core returned an unknown status {raw.status}")
-
-
-def solve_impact_case(case) -> dict:
-    """Solve the collision model for an ImpactCase (pitsim.config); a JSON-friendly dict."""
-    from pitsim.core.impact import half_sine_force, solve_impact
-    from pitsim.core.types import ContactGeometry, VehicleState
-
-    target = load_vehicle(case.target.vehicle, "target.vehicle")
-    pursuer = load_vehicle(case.pursuer.vehicle, "pursuer.vehicle")
-    options = ModelOptions(
-        road_friction=case.road_friction,
-        slip_model=SLIP_PAPER if case.slip_model == "paper" else SLIP_BOUNDED,
-        collision_model=PAPER_LITERAL if case.collision_model == "paper_literal"
-        else CONSISTENT,
-        impact_tire_law=SATURATED if case.impact_tire_law == "saturated" else LINEAR_INCREMENT)
-    geometry = ContactGeometry(case.target.contact_x, case.target.contact_y,
-                               case.target.contact_z, case.pursuer.contact_x,
-                               case.pursuer.contact_y, case.pursuer.contact_z, case.gamma,
-                               case.theta2)
-    coefficients = ImpactCoefficients(case.restitution, case.tangential_ratio,
-                                      case.collision_duration)
-
-    def state(car):
-        return VehicleState(0.0, 0.0, 0.0, car.vx, car.vy, car.yaw_rate, car.roll_rate,
-                            car.roll_angle)
-
-    steering = tuple(float(v) for v in (
-        case.target.steer, case.target.steer if case.target.steer_after is None
-        else case.target.steer_after, case.pursuer.steer,
-        case.pursuer.steer if case.pursuer.steer_after is None else case.pursuer.steer_after))
-    res = solve_impact(state(case.target), state(case.pursuer), geometry, coefficients,
-                       steering, target.params(), pursuer.params(), options)
-    if not res.converged:
-        raise ConfigError(
-            f"the collision model did not converge for this case (Newton: {res.iterations} "
-            f"iterations, residual {res.residual:.2e}): check that the contact points "
-            f"approach each other and that vx is not near 0 with slip_model = 'paper'")
-    normal = res.impulse_x * math.cos(case.gamma) + res.impulse_y * math.sin(case.gamma)
-    tangential = -res.impulse_x * math.sin(case.gamma) + res.impulse_y * math.cos(case.gamma)
-    duration = case.collision_duration
-    peak = half_sine_force(abs(normal), duration, 0.5 * duration) if duration > 0 else math.inf
-
-    def motion(car, post):
-        pre = {"vx": car.vx, "vy": car.vy, "yaw_rate": car.yaw_rate, "roll_rate": car.roll_rate}
-        return {"pre": pre, "post": dict(zip(pre, post, strict=True)),
-                "units": "m/s, rad/s; body frame"}
-
-    return {
-        "target": {**motion(case.target, (res.target_vx, res.target_vy, res.target_yaw_rate,
-                                          res.target_roll_rate)),
-                   "impulse_x_N_s": res.impulse_x, "impulse_y_N_s": res.impulse_y},
-        "pursuer": {**motion(case.pursuer, (res.pursuer_vx, res.pursuer_vy,
-                                            res.pursuer_yaw_rate, res.pursuer_roll_rate)),
-                    "impulse_x_N_s": res.pursuer_impulse_x,
-                    "impulse_y_N_s": res.pursuer_impulse_y},
-        "normal_impulse_N_s": normal,
-        "tangential_impulse_N_s": tangential,
-        "peak_force_N": peak,
-        "force_profile": "half-sine over the collision window",
-        "solver": {"iterations": int(res.iterations), "residual": float(res.residual),
-                   "converged": bool(res.converged)},
-        "inputs": case.model_dump(),
-    }
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,16 @@ PAPER_LITERAL = 1
 LINEAR_INCREMENT = 0  # the paper's linear change of tire force over the window (Erratum i)
 SATURATED = 1  # trapezoid of the saturated tire forces
 
+RATIO_COULOMB = 0  # tangential_ratio is a friction bound mu >= 0 (Brach's rule)
+RATIO_SIGNED = 1  # a signed impulse ratio Pt/Pn, any finite value
+RATIO_PERCENT_CRITICAL = 2  # a percentage of the critical ratio mu_0
+BRANCH_STICKING = 0  # the ratio is mu_0: the contact point stops sliding
+BRANCH_SLIDING = 1  # the ratio as given (or the friction bound)
+BRANCH_ENERGY_LIMITED = 2  # lowered so that the impact creates no kinetic energy
+PLANAR_OK = 0
+PLANAR_SEPARATING = 1  # the contact points do not approach along the normal
+PLANAR_NO_NORMAL_IMPULSE = 2  # this ratio would need Pn <= 0 (A - mu C <= 0)
+
 NEWTON_TOLERANCE = 1e-11  # [m/s or rad/s], residuals are scaled to velocity units
 NEWTON_MAX_ITERATIONS = 50
 
@@ -308,7 +318,8 @@ def _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params):
 
 @jit
 def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params):
-    """Impulsive limit: the largest impulse ratio <= ``ratio`` that creates no kinetic energy.
+    """Impulsive limit: the largest impulse ratio <= ``ratio`` that creates no kinetic energy;
+    returns (x, iterations, residual, the ratio found >= 0).
 
     Newton's (kinematic) restitution with a friction impulse can create energy in eccentric,
     oblique impacts at high e (Kane & Levinson 1985; Stronge 1990). Brach (J. Appl. Mech. 56,
@@ -338,7 +349,7 @@ def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params
     if not found:
         best, more, norm = _newton(best.copy(), _with_ratio(base, 0.0) + (sign, False))
         iterations += more
-    return best, iterations, norm
+    return best, iterations, norm, lo
 
 
 @jit
@@ -349,57 +360,221 @@ def _with_ratio(base, ratio):
 
 
 @jit
+def _impulsive(base):
+    """The same inputs with Delta t = 0."""
+    c = base[3]
+    return (base[0], base[1], base[2], ImpactCoefficients(c.restitution, c.tangential_ratio,
+                                                          0.0),
+            base[4], base[5], base[6], base[7])
+
+
+@jit
+def _normal_tangential(x, gamma):
+    """(Pn, Pt) [N s] of the impulse on the target in x (Pt along t = n turned +90 deg)."""
+    cg = cos(gamma)
+    sg = sin(gamma)
+    return x[8] * cg + x[9] * sg, -x[8] * sg + x[9] * cg
+
+
+@jit
 def solve_impact(pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
                  pursuer_params, options):
-    """Solve the collision model (Eq. 14) by damped Newton iteration; returns an ImpactResult.
+    """Solve the collision model (Eq. 14) with the tangential ratio of ``coefficients`` as a
+    friction bound (RATIO_COULOMB, the rule of ``pitsim run``); returns an ImpactResult.
+    ``solve_impact_ratio`` gives the other ratio kinds and reports mu_0 and the branch."""
+    return solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, RATIO_COULOMB,
+                              steering, target_params, pursuer_params, options)[0]
+
+
+@jit
+def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_kind, steering,
+                       target_params, pursuer_params, options):
+    """Solve the collision model (Eq. 14) by damped Newton iteration; returns (ImpactResult,
+    critical ratio mu_0, ratio used, branch).
 
     Newton starts from the pre-impact states with zero impulse, so its first step is the
-    linear solve with A at the pre-impact values. The tangential impulse (Eq. 12):
+    linear solve with A at the pre-impact values. mu_0 = Pt/Pn is the ratio of the impulsive
+    (Delta t = 0) solve of the same pre-impact states that stops the sliding at separation
+    (Brach's critical ratio); Pt is along t = n turned +90 deg, so a positive ratio pushes the
+    target along +t. ``coefficients.tangential_ratio`` is read by ``ratio_kind``:
 
-    - Delta t > 0 (CONSISTENT): Pt = s mu Pn with s against the pre-impact sliding (Erratum h).
-      Over a window the frames of both cars turn (4 deg in the nominal case), so the sliding
-      at separation is not the Coulomb criterion of an instantaneous impact.
-    - Delta t = 0 (CONSISTENT): Brach's planar impact model (Brach, Mechanical Impact
-      Dynamics, 1991; J. Appl. Mech. 56, 1989), the rigid-body rule of accident
-      reconstruction: the critical ratio mu_0 = Pt/Pn that stops the sliding at separation is
-      solved for; if |mu_0| <= mu (and Pn > 0) the contact sticks, otherwise it slides with
-      |Pt| = mu Pn in the direction of the sticking Pt, and the ratio is further limited so
-      that the impact creates no kinetic energy (``_limit_to_no_energy_gain``). Friction then
-      never reverses the sliding and never creates energy.
-    - PAPER_LITERAL: the printed Pt = mu Pn.
+    - RATIO_COULOMB: a friction bound mu >= 0. Delta t > 0 (CONSISTENT): Pt = s mu Pn with s
+      against the pre-impact sliding (Erratum h); over a window the frames of both cars turn
+      (4 deg in the nominal case), so the sliding at separation is not the Coulomb criterion of
+      an instantaneous impact. Delta t = 0: Brach's planar impact model (Brach, Mechanical
+      Impact Dynamics, 1991; J. Appl. Mech. 56, 1989), the rigid-body rule of accident
+      reconstruction: if |mu_0| <= mu (and Pn > 0) the contact sticks, otherwise it slides
+      with |Pt| = mu Pn in the direction of the sticking Pt.
+    - RATIO_SIGNED: Pt = mu Pn with mu signed, any finite value.
+    - RATIO_PERCENT_CRITICAL: Pt = (mu / 100) mu_0 Pn; 100 sticks in the impulsive limit.
+      With Delta t > 0 the same ratio (of mu_0 of the impulsive solve) acts over the window.
 
+    In the impulsive limit the ratio is then further limited so that the impact creates no
+    kinetic energy (``_limit_to_no_energy_gain``; branch BRANCH_ENERGY_LIMITED). PAPER_LITERAL
+    keeps the printed Pt = mu Pn (RATIO_COULOMB and RATIO_SIGNED alike).
     Converged when the largest scaled residual is below NEWTON_TOLERANCE.
     """
-    x = np.zeros(12)
-    x[0], x[1], x[2], x[3] = motion_of(pre_target)
-    x[4], x[5], x[6], x[7] = motion_of(pre_pursuer)
+    x0 = np.zeros(12)
+    x0[0], x0[1], x0[2], x0[3] = motion_of(pre_target)
+    x0[4], x0[5], x0[6], x0[7] = motion_of(pre_pursuer)
     base = (pre_target, pre_pursuer, geometry, coefficients, steering, target_params,
             pursuer_params, options)
+    value = coefficients.tangential_ratio
     if options.collision_model == PAPER_LITERAL:
-        x, iterations, norm = _newton(x, (*base, 1.0, False))
-    elif coefficients.duration > 0.0:
-        sign = pre_impact_friction_sign(pre_target, pre_pursuer, geometry, target_params,
-                                        pursuer_params)
-        x, iterations, norm = _newton(x, (*base, sign, False))
+        x, iterations, norm = _newton(x0, (*base, 1.0, False))
+        return _result(x, iterations, norm), np.nan, value, BRANCH_SLIDING
+    x, iterations, norm = _newton(x0.copy(), (*_impulsive(base), 0.0, True))
+    normal, tangential = _normal_tangential(x, geometry.gamma)
+    critical = tangential / normal
+    if ratio_kind == RATIO_COULOMB:
+        ratio = value
+    elif ratio_kind == RATIO_SIGNED:
+        ratio = value
     else:
-        x, iterations, norm = _newton(x, (*base, 0.0, True))
-        cg = cos(geometry.gamma)
-        sg = sin(geometry.gamma)
-        normal = x[8] * cg + x[9] * sg
-        tangential = -x[8] * sg + x[9] * cg
+        ratio = 0.01 * value * critical
+    if coefficients.duration > 0.0:
+        sign = 1.0
+        if ratio_kind == RATIO_COULOMB:
+            sign = pre_impact_friction_sign(pre_target, pre_pursuer, geometry, target_params,
+                                            pursuer_params)
+        x, more, norm = _newton(x0, (*_with_ratio(base, ratio), sign, False))
+        return _result(x, iterations + more, norm), critical, sign * ratio, BRANCH_SLIDING
+    branch = BRANCH_STICKING
+    if ratio_kind == RATIO_COULOMB:
         sign = 1.0 if tangential > 0.0 else -1.0  # the direction that stops the sliding
-        ratio = coefficients.tangential_ratio
-        if normal <= 0.0 or abs(tangential) > ratio * normal:
+        if normal <= 0.0 or abs(tangential) > value * normal:
             x, more, norm = _newton(x, (*base, sign, False))  # sliding: |Pt| = mu Pn
             iterations += more
+            ratio = sign * value
+            branch = BRANCH_SLIDING
         else:
-            ratio = abs(tangential) / normal  # sticking: the critical ratio mu_0
-        if _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
-            x, more, norm = _limit_to_no_energy_gain(x, base, sign, ratio, target_params,
-                                                     pursuer_params)
-            iterations += more
+            ratio = critical
+    elif not (ratio_kind == RATIO_PERCENT_CRITICAL and value == 100.0):
+        x, more, norm = _newton(x, (*_with_ratio(base, ratio), 1.0, False))
+        iterations += more
+        branch = BRANCH_SLIDING
+    if _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
+        sign = 1.0 if ratio > 0.0 else -1.0
+        x, more, norm, lowered = _limit_to_no_energy_gain(x, base, sign, abs(ratio),
+                                                          target_params, pursuer_params)
+        iterations += more
+        ratio = sign * lowered
+        branch = BRANCH_ENERGY_LIMITED
+    return _result(x, iterations, norm), critical, ratio, branch
+
+
+@jit
+def _result(x, iterations, norm):
     return ImpactResult(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10],
                         x[11], iterations, norm, norm < NEWTON_TOLERANCE)
+
+
+class PlanarBody(NamedTuple):
+    """A rigid body in the plane for the impulsive limit, everything in one frame (SI).
+
+    A fixed barrier has inverse_mass = inverse_yaw_inertia = 0 and no velocity.
+    """
+
+    inverse_mass: float  # 1/M [1/kg]
+    inverse_yaw_inertia: float  # 1/I_zz [1/(kg m^2)]
+    point_x: float  # contact point from the CG [m]
+    point_y: float
+    vx: float  # velocity of the CG [m/s]
+    vy: float
+    yaw_rate: float  # [rad/s]
+
+
+class PlanarImpact(NamedTuple):
+    """Result of ``planar_impact``: the impulse on body 1 and how its ratio was chosen."""
+
+    normal_impulse: float  # Pn [N s] along n (from body 2 into body 1)
+    tangential_impulse: float  # Pt [N s] along t = n turned +90 deg
+    critical_ratio: float  # mu_0 = Pt/Pn that stops the sliding at separation [-]
+    ratio: float  # Pt/Pn used [-]
+    branch: int  # BRANCH_STICKING, BRANCH_SLIDING or BRANCH_ENERGY_LIMITED
+    closing_speed: float  # normal velocity of point 1 relative to point 2 before, < 0 [m/s]
+    status: int  # PLANAR_OK, PLANAR_SEPARATING or PLANAR_NO_NORMAL_IMPULSE
+
+
+@jit
+def planar_impact(body_1, body_2, gamma, restitution, ratio_kind, value):
+    """Brach's planar impact model for two rigid bodies (Brach, Mechanical Impact Dynamics,
+    1991, ch. 4; Brach & Brach, Vehicle Accident Analysis and Reconstruction Methods, 2011).
+
+    n = (cos gamma, sin gamma) points from body 2 into body 1, t = (-sin gamma, cos gamma).
+    The impulse P = Pn n + Pt t on body 1 (-P on body 2) changes the relative velocity of the
+    contact points u = (u_n, u_t) by K P, K = [[A, -C], [-C, B]] with
+    A = sum 1/M + r_t^2/I, B = sum 1/M + r_n^2/I, C = sum r_n r_t/I. Restitution gives
+    u_n' = -e u_n; the critical ratio mu_0 solves u_t' = 0 as well; a ratio mu gives
+    Pn = -(1 + e) u_n / (A - mu C), Pt = mu Pn. The ratio (kind as in solve_impact_ratio) is
+    then lowered if needed so that the energy change dT = P.u + P^T K P / 2 is not positive:
+    dT (A - mu C)^2 / k = q(mu) = a2 mu^2 + a1 mu + a0, k = -(1 + e) u_n, with
+    a0 = A u_n (1 - e)/2 <= 0, so the bound is the root of q between 0 and mu.
+    """
+    cg = cos(gamma)
+    sg = sin(gamma)
+    ux = (body_1.vx - body_1.yaw_rate * body_1.point_y
+          - body_2.vx + body_2.yaw_rate * body_2.point_y)
+    uy = (body_1.vy + body_1.yaw_rate * body_1.point_x
+          - body_2.vy - body_2.yaw_rate * body_2.point_x)
+    un = ux * cg + uy * sg
+    ut = -ux * sg + uy * cg
+    a = body_1.inverse_mass + body_2.inverse_mass
+    b = a
+    c = 0.0
+    for body in (body_1, body_2):
+        rn = body.point_x * cg + body.point_y * sg
+        rt = -body.point_x * sg + body.point_y * cg
+        a += rt * rt * body.inverse_yaw_inertia
+        b += rn * rn * body.inverse_yaw_inertia
+        c += rn * rt * body.inverse_yaw_inertia
+    k = -(1.0 + restitution) * un
+    # sticking: A Pn - C Pt = k, -C Pn + B Pt = -u_t
+    det = a * b - c * c
+    pn_stick = (b * k - c * ut) / det
+    pt_stick = (c * k - a * ut) / det
+    critical = pt_stick / pn_stick
+    if un >= 0.0:
+        return PlanarImpact(0.0, 0.0, critical, 0.0, BRANCH_SLIDING, un, PLANAR_SEPARATING)
+    branch = BRANCH_SLIDING
+    if ratio_kind == RATIO_COULOMB:
+        if pn_stick > 0.0 and abs(pt_stick) <= value * pn_stick:
+            ratio = critical
+            branch = BRANCH_STICKING
+        else:
+            ratio = value if pt_stick > 0.0 else -value
+    elif ratio_kind == RATIO_SIGNED:
+        ratio = value
+    else:
+        ratio = 0.01 * value * critical
+        if value == 100.0:
+            branch = BRANCH_STICKING
+    a2 = 0.5 * k * b - c * ut
+    a1 = a * ut - c * un - k * c
+    a0 = a * (un + 0.5 * k)
+    if a2 * ratio * ratio + a1 * ratio + a0 > 0.0:  # the ratio would create energy
+        ratio = _energy_bound(a2, a1, a0, ratio)
+        branch = BRANCH_ENERGY_LIMITED
+    if a - ratio * c <= 0.0:
+        return PlanarImpact(0.0, 0.0, critical, ratio, branch, un, PLANAR_NO_NORMAL_IMPULSE)
+    if branch == BRANCH_STICKING:
+        return PlanarImpact(pn_stick, pt_stick, critical, critical, branch, un, PLANAR_OK)
+    pn = k / (a - ratio * c)
+    return PlanarImpact(pn, ratio * pn, critical, ratio, branch, un, PLANAR_OK)
+
+
+@jit
+def _energy_bound(a2, a1, a0, ratio):
+    """The root of a2 m^2 + a1 m + a0 between 0 and ratio farthest from 0 (q(0) <= 0 <
+    q(ratio)): the admissible ratio of largest magnitude in the direction of ``ratio``."""
+    if a2 == 0.0:
+        return -a0 / a1
+    disc = max(a1 * a1 - 4.0 * a2 * a0, 0.0)
+    best = 0.0
+    for root in ((-a1 + np.sqrt(disc)) / (2.0 * a2), (-a1 - np.sqrt(disc)) / (2.0 * a2)):
+        if 0.0 <= root / ratio <= 1.0 and abs(root) > abs(best):
+            best = root
+    return best
 
 
 @jit

@@ -11,8 +11,14 @@ def write_cases(out: Path, name: str, summary: dict) -> None:
     """A small study's results: ``name``_summary.json (the whole summary) and ``name``.csv
     (a row per entry of summary["cases"], a list of flat dicts with the same keys)."""
     (out / f"{name}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    cases = summary["cases"]
-    with (out / f"{name}.csv").open("w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=list(cases[0]))
+    write_rows(out / f"{name}.csv", summary["cases"])
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    """A CSV file of flat dicts: the columns of the first row, then those only later rows
+    have; an absent or None value is an empty cell."""
+    fields = list(dict.fromkeys(key for row in rows for key in row))
+    with Path(path).open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=fields)
         writer.writeheader()
-        writer.writerows(cases)
+        writer.writerows(rows)

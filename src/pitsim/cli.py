@@ -311,7 +311,21 @@ def validate(
     made = run_validation(out)
     if quiet:
         return
-    console.print(made["table"], markup=False, highlight=False)
+    table = Table(title="pitsim vs published impacts (car: 1 or 2; dyaw: magnitudes where "
+                        "the source gives magnitudes only)")
+    for column in ("test", "car", "kind", "|dV| pub.", "|dV| pitsim", "err %", "dir. err deg",
+                   "dyaw pub.", "dyaw pitsim", "err deg/s"):
+        table.add_column(column, justify="left" if column in ("test", "kind") else "right",
+                         no_wrap=column == "test")
+    for r in made["comparison"]:
+        table.add_row(r["test"], r["car"], "IIHS" if "measured" in r["reference_kind"]
+                      else "analysis", f"{r['published_dv_m_s']:.2f}",
+                      f"{r['computed_dv_m_s']:.2f}", f"{r['error_dv_pct']:+.1f}",
+                      _number(r["error_dv_direction_deg"], "+.1f"),
+                      f"{r['published_dyaw_rate_deg_s']:.1f}",
+                      f"{r['computed_dyaw_rate_deg_s']:.1f}",
+                      f"{r['error_dyaw_rate_deg_s']:+.1f}")
+    console.print(table)
     for group, stats in made["summary"]["groups"].items():
         console.print(
             f"{group} ({stats['cases']} cars): |delta-V| error median "

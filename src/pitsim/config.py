@@ -490,7 +490,7 @@ class PlanarVehicle(_Model):
 class ImpactCar(_Model):
     """One car (or car 2 = a fixed barrier) just before a collision, for ``pitsim impact``."""
 
-    vehicle: FileKey | None = Field(None, description=(
+    vehicle: Annotated[str | None, FILE] = Field(None, description=(
         "preset name, vehicle TOML file, or 'barrier' (car 2 only); or give mass and "
         "yaw_inertia"))
     name: str = Field("", description="a label for the reports")

@@ -127,11 +127,23 @@ def contact_outputs(contact, target: Vehicle, pursuer: Vehicle) -> dict:
                     ("vx", "vy", "yaw_rate", "roll_rate"))
         post = tuple(getattr(contact, f"{prefix}_post_{k}") for k in
                      ("vx", "vy", "yaw_rate", "roll_rate"))
-        cars.append(CarImpact(pre[:3], post[:3], 0.5 * contact.duration * (pre[2] + post[2]),
-                              impulse, kinetic_energy(*pre, params),
-                              kinetic_energy(*post, params),
-                              1.0 / (params.mass_rolling + params.mass_nonrolling)))
+        cars.append(_four_dof_car(pre, post, contact.duration, impulse, params))
     return pair_outputs(cars[0], cars[1], contact.theta2)
+
+
+def _four_dof_car(pre, post, duration, impulse, params) -> CarImpact:
+    """CarImpact of a 4-DOF car from (vx, vy, yaw rate, roll rate) before and after: the
+    velocities are those of its mass centre, vy - (m_R h / M) p (the sprung mass swings
+    sideways as it rolls), so that M delta-V is the impulse in the impulsive limit; the
+    kinetic energy includes the roll motion."""
+    mass = params.mass_rolling + params.mass_nonrolling
+    swing = params.mass_rolling * params.roll_arm / mass
+
+    def centre(s):
+        return (s[0], s[1] - swing * s[3], s[2])
+
+    return CarImpact(centre(pre), centre(post), 0.5 * duration * (pre[2] + post[2]), impulse,
+                     kinetic_energy(*pre, params), kinetic_energy(*post, params), 1.0 / mass)
 
 
 # --- one impact ---------------------------------------------------------------------------
@@ -296,11 +308,8 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
             (case.pursuer, pursuer, (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate,
                                      res.pursuer_roll_rate),
              (res.pursuer_impulse_x, res.pursuer_impulse_y))):
-        params = body.params()
         pre = (car.vx, car.vy, car.yaw_rate, car.roll_rate)
-        cars.append(CarImpact(pre[:3], post[:3], 0.5 * duration * (pre[2] + post[2]), impulse,
-                              kinetic_energy(*pre, params), kinetic_energy(*post, params),
-                              1.0 / body.mass))
+        cars.append(_four_dof_car(pre, post, duration, impulse, body.params()))
         motions.append(_motion(pre, post))
     out = pair_outputs(cars[0], cars[1], case.theta2)
     for key, motion in zip(("target", "pursuer"), motions, strict=True):
@@ -537,7 +546,7 @@ def solve_case_table(path) -> tuple[list[dict], list[str]]:
     rows, errors = [], []
     for item in read_case_table(path):
         meta = {"case_id": item.case_id,
-                **{k: item.row.get(k, "") for k in ("test", "reference_kind")}}
+                **{k: item.row.get(k, "") for k in ("test", "reference_kind", "reference_signed")}}
         lines = list(item.errors)
         if item.case is not None:
             try:

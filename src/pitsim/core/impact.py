@@ -519,15 +519,11 @@ def planar_impact(body_1, body_2, gamma, restitution, ratio_kind, value):
           - body_2.vy - body_2.yaw_rate * body_2.point_x)
     un = ux * cg + uy * sg
     ut = -ux * sg + uy * cg
-    a = body_1.inverse_mass + body_2.inverse_mass
-    b = a
-    c = 0.0
-    for body in (body_1, body_2):
-        rn = body.point_x * cg + body.point_y * sg
-        rt = -body.point_x * sg + body.point_y * cg
-        a += rt * rt * body.inverse_yaw_inertia
-        b += rn * rn * body.inverse_yaw_inertia
-        c += rn * rt * body.inverse_yaw_inertia
+    a1, b1, c1 = _compliance(body_1, cg, sg)
+    a2_, b2, c2 = _compliance(body_2, cg, sg)
+    a = a1 + a2_
+    b = b1 + b2
+    c = c1 + c2
     k = -(1.0 + restitution) * un
     # sticking: A Pn - C Pt = k, -C Pn + B Pt = -u_t
     det = a * b - c * c
@@ -561,6 +557,16 @@ def planar_impact(body_1, body_2, gamma, restitution, ratio_kind, value):
         return PlanarImpact(pn_stick, pt_stick, critical, critical, branch, un, PLANAR_OK)
     pn = k / (a - ratio * c)
     return PlanarImpact(pn, ratio * pn, critical, ratio, branch, un, PLANAR_OK)
+
+
+@jit
+def _compliance(body, cg, sg):
+    """One body's terms of K: (1/M + r_t^2/I, 1/M + r_n^2/I, r_n r_t/I)."""
+    rn = body.point_x * cg + body.point_y * sg
+    rt = -body.point_x * sg + body.point_y * cg
+    return (body.inverse_mass + rt * rt * body.inverse_yaw_inertia,
+            body.inverse_mass + rn * rn * body.inverse_yaw_inertia,
+            rn * rt * body.inverse_yaw_inertia)
 
 
 @jit

@@ -33,7 +33,9 @@ def comparison(rows: list[dict]) -> list[dict]:
             published = row.get(f"ref_{car}_dv_m_s")
             if published is None or published == "":
                 continue
-            signed = f"ref_{car}_dv_direction_deg" in row
+            signed = row.get(f"ref_{car}_dv_direction_deg") is not None
+            unsigned = row.get("reference_signed", "yes") == "no"
+            dyaw = row[f"{car}_dyaw_rate_deg_s"]
             out.append({
                 "case_id": row["case_id"], "test": row["test"], "car": car[1],
                 "reference_kind": row["reference_kind"],
@@ -43,9 +45,9 @@ def comparison(rows: list[dict]) -> list[dict]:
                 "computed_dv_direction_deg": row[f"{car}_dv_direction_deg"] if signed else None,
                 "error_dv_direction_deg": row.get(f"err_{car}_dv_direction_deg"),
                 "published_dyaw_rate_deg_s": row.get(f"ref_{car}_dyaw_rate_deg_s"),
-                "computed_dyaw_rate_deg_s": row[f"{car}_dyaw_rate_deg_s"],
+                "computed_dyaw_rate_deg_s": abs(dyaw) if unsigned else dyaw,
                 "error_dyaw_rate_deg_s": row.get(f"err_{car}_dyaw_rate_deg_s"),
-                "signed": "yes" if signed or row["reference_kind"] == MEASURED else "no",
+                "signed": "no (magnitudes)" if unsigned else "yes",
             })
     return out
 
@@ -103,9 +105,9 @@ def plot_validation(table: list[dict], out: Path) -> list[Path]:
     from pitsim.plots import plt, save_figure
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
-    panels = (("published_dv_m_s", "computed_dv_m_s", "|ΔV| [m/s]"),
-              ("published_dyaw_rate_deg_s", "computed_dyaw_rate_deg_s", "|Δω| [deg/s]"))
-    for ax, (x_key, y_key, label) in zip(axes, panels, strict=True):
+    panels = (("published_dv_m_s", "computed_dv_m_s", "|ΔV| [m/s]", 0.9),
+              ("published_dyaw_rate_deg_s", "computed_dyaw_rate_deg_s", "|Δω| [deg/s]", 0.0))
+    for ax, (x_key, y_key, label, floor) in zip(axes, panels, strict=True):
         values = []
         for kind, marker, color in ((MEASURED, "o", "#1f5fa8"), (ANALYSIS, "s", "#c0392b")):
             rows = [r for r in table if r["reference_kind"] == kind and r[x_key] is not None]
@@ -116,7 +118,7 @@ def plot_validation(table: list[dict], out: Path) -> list[Path]:
             for r, x, y in zip(rows, xs, ys, strict=True):
                 ax.annotate(f"{r['test']}" + (f" car {r['car']}" if kind == ANALYSIS else ""),
                             (x, y), textcoords="offset points", xytext=(4, -9), fontsize=6.5)
-        low, high = 0.9 * min(values), 1.08 * max(values)
+        low, high = floor * min(values), 1.08 * max(values)
         ax.plot([low, high], [low, high], color="0.5", lw=0.8, zorder=1, label="computed = "
                                                                               "published")
         ax.set_xlim(low, high)

@@ -292,6 +292,11 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
     res, critical, used, branch = core.solve_impact_ratio(
         state(case.target), state(case.pursuer), geometry, coefficients, ratio_kind,
         tuple(float(v) for v in steering), target.params(), pursuer.params(), options)
+    if math.isnan(critical) and options.collision_model == core.CONSISTENT:  # for the report
+        critical = core.solve_impact_ratio(
+            state(case.target), state(case.pursuer), geometry, coefficients._replace(
+                duration=0.0), core.RATIO_PERCENT_CRITICAL, tuple(float(v) for v in steering),
+            target.params(), pursuer.params(), options)[1]
     if not res.converged:
         raise ConfigError(
             f"the collision model did not converge for this case (Newton: {res.iterations} "

@@ -395,7 +395,8 @@ def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_ki
     Newton starts from the pre-impact states with zero impulse, so its first step is the
     linear solve with A at the pre-impact values. mu_0 = Pt/Pn is the ratio of the impulsive
     (Delta t = 0) solve of the same pre-impact states that stops the sliding at separation
-    (Brach's critical ratio); Pt is along t = n turned +90 deg, so a positive ratio pushes the
+    (Brach's critical ratio; NaN when Delta t > 0 and the ratio is not a percentage of it,
+    which it then does not need); Pt is along t = n turned +90 deg, so a positive ratio pushes the
     target along +t. ``coefficients.tangential_ratio`` is read by ``ratio_kind``:
 
     - RATIO_COULOMB: a friction bound mu >= 0. Delta t > 0 (CONSISTENT): Pt = s mu Pn with s
@@ -423,15 +424,13 @@ def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_ki
     if options.collision_model == PAPER_LITERAL:
         x, iterations, norm = _newton(x0, (*base, 1.0, False))
         return _result(x, iterations, norm), np.nan, value, BRANCH_SLIDING
-    x, iterations, norm = _newton(x0.copy(), (*_impulsive(base), 0.0, True))
-    normal, tangential = _normal_tangential(x, geometry.gamma)
-    critical = tangential / normal
-    if ratio_kind == RATIO_COULOMB:
-        ratio = value
-    elif ratio_kind == RATIO_SIGNED:
-        ratio = value
-    else:
-        ratio = 0.01 * value * critical
+    critical = np.nan
+    iterations = 0
+    if coefficients.duration == 0.0 or ratio_kind == RATIO_PERCENT_CRITICAL:
+        x, iterations, norm = _newton(x0.copy(), (*_impulsive(base), 0.0, True))
+        normal, tangential = _normal_tangential(x, geometry.gamma)
+        critical = tangential / normal
+    ratio = 0.01 * value * critical if ratio_kind == RATIO_PERCENT_CRITICAL else value
     if coefficients.duration > 0.0:
         sign = 1.0
         if ratio_kind == RATIO_COULOMB:

@@ -431,6 +431,22 @@ def test_every_published_case_is_reproduced():
     assert rose["v1_dyaw_rate_deg_s"] == pytest.approx(-31.4, abs=0.05)
 
 
+@pytest.mark.parametrize(("preset", "case_id", "car"), [
+    ("ford_fusion_2008", "brach_CF10017", "v1"), ("ford_fusion_2009", "brach_CF11016", "v1"),
+    ("honda_accord_1997", "rose_4363", "v1"), ("chevy_blazer_1997", "rose_4363", "v2"),
+    ("chevy_trailblazer_2002", "rose_4364", "v2")])
+def test_presets_are_the_vehicles_of_the_tests(preset, case_id, car):
+    from pitsim.config import load_impact_vehicle
+
+    vehicle = load_impact_vehicle(preset)
+    with case_table().open() as stream:
+        row = next(r for r in csv.DictReader(stream) if r["case_id"] == case_id)
+    assert vehicle.mass == pytest.approx(float(row[f"{car}_mass_kg"]), rel=1e-9)
+    assert vehicle.yaw_inertia == pytest.approx(float(row[f"{car}_yaw_inertia_kg_m2"]),
+                                                rel=1e-9)
+    assert "SAE 2006-01-0908" in vehicle.source or "Brach" in vehicle.source
+
+
 def test_validate_writes_the_table_figure_and_summary(tmp_path):
     from pitsim.validation import run_validation
 

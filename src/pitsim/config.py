@@ -536,11 +536,11 @@ class ImpactCase(_Model):
     """Inputs of one impact for ``pitsim impact``: car 1 (the target) struck by car 2 (the
     pursuer) or car 1 into a fixed barrier."""
 
-    gamma: Angle = Field(validation_alias=AliasChoices("gamma", "normal_angle"),
+    gamma: Angle = Field(validation_alias=AliasChoices("normal_angle", "gamma"),
                          ge=-2 * math.pi, le=2 * math.pi, description=(
         "normal angle in car 1's frame, the normal pointing from car 2 into car 1"))
     theta2: Angle | None = Field(None, validation_alias=AliasChoices(
-        "theta2", "relative_heading"), ge=-2 * math.pi, le=2 * math.pi, description=(
+        "relative_heading", "theta2"), ge=-2 * math.pi, le=2 * math.pi, description=(
         "heading of car 2 minus heading of car 1 (0 for a barrier: its frame is car 1's)"))
     restitution: Ratio = Field(0.45, ge=0, le=1, description="coefficient of restitution e")
     tangential_ratio: Ratio | None = Field(None, ge=0, allow_inf_nan=False, description=(
@@ -557,8 +557,8 @@ class ImpactCase(_Model):
     collision_model: CollisionModel = "consistent"
     impact_tire_law: ImpactTireLaw = "linear_increment"
     slip_model: SlipModel = "bounded"
-    target: ImpactCar = Field(validation_alias=AliasChoices("target", "car1"))
-    pursuer: ImpactCar = Field(validation_alias=AliasChoices("pursuer", "car2"))
+    target: ImpactCar = Field(validation_alias=AliasChoices("car1", "target"))
+    pursuer: ImpactCar = Field(validation_alias=AliasChoices("car2", "pursuer"))
 
     def ratio(self) -> tuple[str, float]:
         """(which of RATIO_KEYS is given, its value); the default friction bound if none."""
@@ -625,10 +625,13 @@ def load_impact_case(path: str | Path) -> ImpactCase:
             data[car] = resolve_file_keys(ImpactCar, data[car], Path(path).parent)
             _validate(ImpactCar, data[car], f"{where} [{car}]")
     case = _validate(ImpactCase, data, where)
+    shown = {"target": "car1" if "car1" in data else "target",
+             "pursuer": "car2" if "car2" in data else "pursuer",
+             "theta2": "theta2" if "theta2" in data else "relative_heading"}
     problems = case.problems()
     if problems:
-        raise ConfigError("\n".join(f"{where}: {'.'.join(key)}: {text}"
-                                    for key, text in problems))
+        raise ConfigError("\n".join(f"{where}: {'.'.join(shown.get(k, k) for k in key)}: "
+                                    f"{text}" for key, text in problems))
     return case
 
 

@@ -14,10 +14,13 @@ after and the car's share of the energy dissipated (docs/validation.md gives the
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
 from pitsim.config import (
     BARRIER,
@@ -26,6 +29,7 @@ from pitsim.config import (
     ImpactCase,
     PlanarVehicle,
     Vehicle,
+    format_validation_error,
     load_impact_vehicle,
 )
 from pitsim.core import impact as core
@@ -403,9 +407,6 @@ def read_case_table(path) -> list[TableCase]:
     test, source and reference_* columns are optional). Raises ConfigError when the file
     itself is unusable; a bad row is returned with its errors, one line per problem naming
     the case and the column."""
-    import csv
-    from pathlib import Path
-
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such file")
@@ -443,9 +444,6 @@ def read_case_table(path) -> list[TableCase]:
 
 def case_from_row(row: dict, where: str) -> ImpactCase:
     """An ImpactCase from one case-table row (strings as read; a cell may carry a unit)."""
-    from pydantic import ValidationError
-
-    from pitsim.config import format_validation_error
 
     def cell(column):
         """The cell as a number when it is one, else its text (which may carry a unit)."""

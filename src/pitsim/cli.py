@@ -267,7 +267,7 @@ def _impact_table(path: Path, out: Path, as_json: bool) -> None:
     if as_json:
         print(_json_text(rows, indent=2))
     else:
-        table = Table(title=f"Impacts of {path}")
+        table = Table(title=f"Impacts of {path} (car 2 \"-\": a barrier)")
         for column in ("case", "|dV1| m/s", "PDOF1 deg", "clock", "dyaw1 deg/s",
                        "|dV2| m/s", "dyaw2 deg/s", "energy kJ"):
             table.add_column(column, justify="left" if column == "case" else "right",
@@ -276,10 +276,12 @@ def _impact_table(path: Path, out: Path, as_json: bool) -> None:
             if row["error"]:
                 table.add_row(row["case_id"], "error", "", "", "", "", "", "")
                 continue
+            barrier = row["v2_name"] == "barrier"
             table.add_row(row["case_id"], f"{row['v1_dv_m_s']:.3f}",
                           _number(row["v1_pdof_deg"], ".1f"), _number(row["v1_pdof_clock"], "d"),
-                          f"{row['v1_dyaw_rate_deg_s']:.2f}", f"{row['v2_dv_m_s']:.3f}",
-                          f"{row['v2_dyaw_rate_deg_s']:.2f}",
+                          f"{row['v1_dyaw_rate_deg_s']:.2f}",
+                          "-" if barrier else f"{row['v2_dv_m_s']:.3f}",
+                          "" if barrier else f"{row['v2_dyaw_rate_deg_s']:.2f}",
                           f"{row['energy_dissipated_J'] / 1000:.1f}")
         console.print(table)
         console.print(f"wrote {out}/results.csv ({len(rows) - _failed(rows)} of {len(rows)} "

@@ -495,6 +495,7 @@ def result_row(solved: dict) -> dict:
     for prefix, car in CARS:
         c = solved[car]
         out.update({
+            f"{prefix}_name": c["name"],
             f"{prefix}_dvx_m_s": c["delta_v_x_m_s"], f"{prefix}_dvy_m_s": c["delta_v_y_m_s"],
             f"{prefix}_dv_m_s": c["delta_v_m_s"],
             f"{prefix}_dv_direction_deg": c["delta_v_direction_deg"],

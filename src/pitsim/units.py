@@ -33,7 +33,8 @@ def to_si(value: object, input_unit: str, si_unit: str) -> float:
     try:
         quantity = registry().Quantity(value.strip())
     except Exception as exc:  # pint raises several kinds of errors for unparsable text
-        raise ValueError(f"cannot read {value!r} as a quantity in {input_unit}") from exc
+        kind = "a number" if input_unit == "dimensionless" else f"a quantity in {input_unit}"
+        raise ValueError(f"cannot read {value!r} as {kind}") from exc
     if isinstance(quantity, Real):
         return float(quantity) * _factor(input_unit, si_unit)
     if not quantity.is_compatible_with(si_unit):

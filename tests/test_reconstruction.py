@@ -674,3 +674,22 @@ def test_a_planar_vehicle_is_refused_by_pitsim_run():
     assert result.exit_code == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "planar body" in lines[0]
+
+
+def test_the_readme_example_in_a_reconstructionists_units():
+    """examples/impact_barrier.toml (IIHS CF10017 in ft/s, ft and deg, a preset in lb and
+    slug ft^2) prints what the README quotes, and equals the SI row of the shipped table."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "impact_barrier.toml"
+    result = cli("impact", example)
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.stdout.split())
+    for needle in ("16.758", "-16.428", "-3.313", "348.6", "147.95", "sticking",
+                   "mu0 = -1.98", "238.22 kJ"):
+        assert needle in text, needle
+    rows, _ = solve_case_table(case_table())
+    row = next(r for r in rows if r["case_id"] == "brach_CF10017")
+    data = solve_impact_case(load_impact_case(example))
+    assert data["target"]["delta_v_m_s"] == pytest.approx(row["v1_dv_m_s"], rel=1e-7)
+    assert data["target"]["pdof_clock"] == 12

@@ -64,7 +64,6 @@ def rigid_body_impact(cars, n, e, rule, value):
                 a[o, o] = a[o + 1, o + 1] = a[o + 2, o + 2] = 1.0
                 continue
             a[o, o] = a[o + 1, o + 1] = car["m"]
-            a[o, 6] = a[o + 1, 7] = 0.0
             a[o, 6] = -sign
             a[o + 1, 7] = -sign
             rhs[o] = car["m"] * car["v"][0]
@@ -566,6 +565,9 @@ def test_a_table_with_a_missing_column_is_one_clear_error(tmp_path):
     ('vx = "58.69 ft/s"', ('vx = "58.69 kg"', "not convertible to m/s")),
     ('contact_angle = "23.8 deg"', ("", "contact_angle: missing")),
     ('vehicle = "barrier"', ('vehicle = "barrier"\nvx = 3', "a barrier is at rest")),
+    ('vx = "58.69 ft/s"', ('vx = "58.69 ft/s"\nroll_rate = 5', "car1.roll_rate: a planar")),
+    ("restitution = 0.0", ("restitution = 0.0\ncollision_duration = 0.1",
+                           "only the impulsive limit")),
 ])
 def test_bad_values_in_an_impact_file_are_one_clear_line(tmp_path, change, needles):
     from pathlib import Path

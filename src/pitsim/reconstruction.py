@@ -181,6 +181,11 @@ def solve_impact_case(case: ImpactCase) -> dict:
         if case.collision_model == "paper_literal":
             raise ConfigError("collision_model = 'paper_literal' needs full vehicles for both "
                               "cars (a planar body or a barrier is solved by Brach's model)")
+        for label, car in (("car1", case.target), ("car2", case.pursuer)):
+            if car.roll_rate:
+                raise ConfigError(
+                    f"{label}.roll_rate: a planar body, or a car against a barrier, has no "
+                    f"roll: give 0, or full vehicles for both cars")
         solved = _planar(case, target, pursuer, RATIO_KINDS[kind], value)
     critical, used = solved["critical_ratio"], solved.pop("ratio_used")
     solved["ratio"] = {

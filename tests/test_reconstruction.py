@@ -568,6 +568,7 @@ def test_a_table_with_a_missing_column_is_one_clear_error(tmp_path):
     ('vx = "58.69 ft/s"', ('vx = "58.69 ft/s"\nroll_rate = 5', "car1.roll_rate: a planar")),
     ("restitution = 0.0", ("restitution = 0.0\ncollision_duration = 0.1",
                            "only the impulsive limit")),
+    ('normal_angle = "-105.4 deg"', ('normal_angle = "74.6 deg"', "do not approach")),
 ])
 def test_bad_values_in_an_impact_file_are_one_clear_line(tmp_path, change, needles):
     from pathlib import Path
@@ -695,3 +696,16 @@ def test_the_readme_example_in_a_reconstructionists_units():
     data = solve_impact_case(load_impact_case(example))
     assert data["target"]["delta_v_m_s"] == pytest.approx(row["v1_dv_m_s"], rel=1e-7)
     assert data["target"]["pdof_clock"] == 12
+
+
+def test_full_vehicles_that_separate_are_refused(tmp_path):
+    """The nominal first contact with the normal reversed: the points separate along it."""
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "impact.toml"
+    path = tmp_path / "impact.toml"
+    path.write_text(example.read_text().replace("gamma = 90 ", "gamma = -90 "))
+    result = cli("impact", path)
+    assert result.exit_code == 2
+    errors = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and "do not approach" in errors[0], result.stderr

@@ -227,10 +227,7 @@ def _planar(case: ImpactCase, target, pursuer, ratio_kind: int, value: float) ->
                                  *rotate(theta2, *pre_2[:2]), pre_2[2])
     res = core.planar_impact(body_1, body_2, case.gamma, case.restitution, ratio_kind, value)
     if res.status == core.PLANAR_SEPARATING:
-        raise ConfigError(
-            f"the impact centres do not approach along the normal (closing speed "
-            f"{res.closing_speed:+.3g} m/s): check normal_angle (the normal points from car 2 "
-            f"into car 1), the impact centres and the velocities")
+        raise ConfigError(_separating(res.closing_speed))
     if res.status == core.PLANAR_NO_NORMAL_IMPULSE:
         raise ConfigError(
             f"an impulse ratio of {res.ratio:.4g} needs a pulling normal impulse with this "
@@ -263,6 +260,12 @@ def _planar(case: ImpactCase, target, pursuer, ratio_kind: int, value: float) ->
         "critical_ratio": res.critical_ratio, "ratio_used": res.ratio, "branch": res.branch,
         "solver": {"iterations": 0, "residual": 0.0, "converged": True},
     }
+
+
+def _separating(closing_speed: float) -> str:
+    return (f"the impact centres do not approach along the normal (normal velocity of car 1's "
+            f"relative to car 2's {closing_speed:+.3g} m/s, must be < 0): check normal_angle "
+            f"(the normal points from car 2 into car 1), the impact centres and the velocities")
 
 
 def _motion(pre, post) -> dict:
@@ -311,6 +314,9 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
             f"the collision model did not converge for this case (Newton: {res.iterations} "
             f"iterations, residual {res.residual:.2e}): check that the contact points "
             f"approach each other and that vx is not near 0 with slip_model = 'paper'")
+    pre_normal = _closing_speed(case, target, pursuer, geometry, options)
+    if pre_normal >= 0.0:
+        raise ConfigError(_separating(pre_normal))
     normal = res.impulse_x * math.cos(case.gamma) + res.impulse_y * math.sin(case.gamma)
     tangential = -res.impulse_x * math.sin(case.gamma) + res.impulse_y * math.cos(case.gamma)
     duration = case.collision_duration
@@ -328,7 +334,6 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
     out = pair_outputs(cars[0], cars[1], case.theta2)
     for key, motion in zip(("target", "pursuer"), motions, strict=True):
         out[key] = {**motion, **out[key]}
-    pre_normal = _closing_speed(case, target, pursuer, geometry, options)
     return {
         "model": "collision model of Eqs. 7-14 (4-DOF vehicles)",
         **out,

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -41,6 +38,15 @@ def _keys_epilog() -> str:
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")]
+def _table_format(value: str) -> str:
+    if value not in ("csv", "parquet"):
+        raise typer.BadParameter(f"{value!r}: must be csv or parquet")
+    return value
+
+
+FormatOption = Annotated[str, typer.Option(
+    "--format", metavar="csv|parquet", callback=_table_format,
+    help="format of the tables (parquet needs pyarrow: pip install 'pitsim[parquet]')")]
 
 _HELP_OPTIONS = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
@@ -86,17 +92,9 @@ def _interrupted(message: str) -> None:
 
 def _write_atomic(path: Path, writer) -> None:
     """Write through a temporary file in the same folder, so no half-written file is left."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        writer(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    from pitsim.tables import write_atomic
+
+    write_atomic(path, writer)
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -112,17 +110,6 @@ def _json_default(value):
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     raise TypeError(f"cannot write {type(value)} to JSON")
-
-
-def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
-    def write(tmp: Path) -> None:
-        with tmp.open("w", newline="") as stream:
-            w = csv.writer(stream)
-            w.writerow(columns)
-            for row in zip(*columns.values(), strict=True):
-                w.writerow(f"{v:.9g}" for v in row)
-
-    _write_atomic(path, write)
 
 
 def _summary_table(result) -> Table:
@@ -160,6 +147,7 @@ def run(
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
     animate: Annotated[bool, typer.Option(
         "--animate", help="also write animation.gif (a top view played at half speed)")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """Simulate one PIT maneuver; write summary.json, timeseries.csv, trajectory.png and
     states.png into --out."""
@@ -181,7 +169,12 @@ def run(
         _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
     _write_json(out / "summary.json", result.summary())
     _write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
-    _write_csv(out / "timeseries.csv", result.timeseries())
+    from pitsim.tables import write_table
+
+    try:
+        table = write_table(result.timeseries(), out / "timeseries", table_format)
+    except ConfigError as exc:
+        _fail(str(exc))
     _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
     _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
     if animate:
@@ -190,7 +183,7 @@ def run(
         _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
     if not quiet:
         console.print(_summary_table(result))
-        console.print(f"wrote {out}/summary.json, scenario.toml, timeseries.csv, "
+        console.print(f"wrote {out}/summary.json, scenario.toml, {table.name}, "
                       f"trajectory.png, states.png", soft_wrap=True)
 
 
@@ -257,6 +250,7 @@ def study_grid(
     workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
     chunk: Annotated[int, typer.Option("--chunk", help="cases per dask task")] = 200,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
     Writes results.zarr (xarray) and results.csv, with cases.jsonl (in this process) or
@@ -267,7 +261,8 @@ def study_grid(
         axes = [Axis.parse(v) for v in vary]
         base = dict(parse_assignment(a) for a in assignments or [])
         dataset = run_grid(axes, base, out, progress=not quiet, distributed=distributed,
-                           scheduler=scheduler, workers=workers, chunk=chunk)
+                           scheduler=scheduler, workers=workers, chunk=chunk,
+                           table_format=table_format)
     except ConfigError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
@@ -276,7 +271,7 @@ def study_grid(
     failed = int((dataset["error"].values != "").sum())
     if not quiet:
         console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
-                      "results.zarr, results.csv")
+                      f"results.zarr, results.{table_format}")
 
 
 @study_app.command("montecarlo")
@@ -305,9 +300,11 @@ def study_montecarlo(
         "--timeseries", metavar="N",
         help="also write the full time series of the first N cases (DIR/timeseries/)")] = 0,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar or table")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
     finish), statistics.json with confidence intervals, histograms and a risk map."""
+    from pitsim.results import open_study
     from pitsim.studies.montecarlo import (
         Sample,
         plot_montecarlo,
@@ -315,6 +312,7 @@ def study_montecarlo(
         statistics,
         write_case_timeseries,
     )
+    from pitsim.tables import write_table
 
     try:
         samples = [Sample.parse(text) for text in sample]
@@ -331,9 +329,10 @@ def study_montecarlo(
                                progress=not quiet, workers=workers)
         stats = statistics(store, j_threshold)  # --resume of a finished store redoes these
         _write_json(out / "statistics.json", stats)
+        write_table(open_study(out).to_xarray(), out / "results", table_format)
         plot_montecarlo(store, out, chosen)
         if timeseries > 0:
-            write_case_timeseries(store, base, timeseries, out)
+            write_case_timeseries(store, base, timeseries, out, table_format)
     except ConfigError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
@@ -351,7 +350,8 @@ def study_montecarlo(
                   f"{q['estimate']:.4f} (95 % CI {q['ci95'][0]:.4f}-{q['ci95'][1]:.4f})")
     console.print(f"P(two-wheel lift) = {lift['estimate']:.4f} (95 % CI "
                   f"{lift['ci95'][0]:.4f}-{lift['ci95'][1]:.4f})")
-    console.print(f"wrote {out}/results.zarr, statistics.json, histograms.png"
+    console.print(f"wrote {out}/results.zarr, results.{table_format}, statistics.json, "
+                  "histograms.png"
                   + (", risk_map.png" if chosen else ""))
 
 
@@ -376,12 +376,13 @@ def esc(
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
     animate: Annotated[bool, typer.Option(
         "--animate", help="also a GIF of each case (about a minute)")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """The ESC study of figures 10-13: a mild and a severe PIT at 50 mph, target ESC on and
     off, skilled driver. Writes the figures and esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    made = esc_study(out, animate=animate)
+    made = esc_study(out, animate=animate, table_format=table_format)
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
@@ -400,6 +401,7 @@ def esc(
 def rollover(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("pitsim-rollover"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """Rollover of a high-CG target (the paper's future work): the peak lateral load transfer
     ratio of the big sedan and an SUV under the nominal PIT, 40-70 mph, road adhesion 0.8 and
@@ -407,7 +409,7 @@ def rollover(
     rollover_summary.json."""
     from pitsim.studies.rollover import rollover_study
 
-    summary = rollover_study(out)
+    summary = rollover_study(out, table_format=table_format)
     if quiet:
         return
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
@@ -436,6 +438,7 @@ def drivetrain(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path(
         "pitsim-drivetrain"),
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+    table_format: FormatOption = "csv",
 ) -> None:
     """Front- vs rear-wheel drive (the paper's future work): the mild and severe PIT at 50 mph
     with the target's throttle held after the hit, front, all or rear wheels driven. Writes
@@ -443,7 +446,7 @@ def drivetrain(
     drivetrain_summary.json."""
     from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
 
-    summary = drivetrain_study(out)
+    summary = drivetrain_study(out, table_format=table_format)
     if quiet:
         return
     table = Table(title=escape("Target heading change after 5 s [deg] (spin-out beyond 90)"))

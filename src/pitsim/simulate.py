@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Iterable
+from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pitsim import results
 from pitsim.config import (
     DRIVE_FRONT_SHARE,
     ConfigError,
@@ -29,6 +32,11 @@ from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
+from pitsim.results import BatchResult, Contact, batch_inputs
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    import xarray as xr
 
 MAX_CONTACTS = 200
 
@@ -55,81 +63,13 @@ class Track:
         return Track(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
-@dataclass(frozen=True)
-class Contact:
-    """One impulse: the first collision (collision model) or a successive compliant contact."""
-
-    time: float
-    episode: int
-    model: str  # "collision_model" or "compliant"
-    duration: float
-    gamma: float
-    theta2: float
-    closing_speed: float
-    impulse_x: float
-    impulse_y: float
-    pursuer_impulse_x: float
-    pursuer_impulse_y: float
-    peak_force: float
-    target_point_x: float
-    target_point_y: float
-    target_point_z: float
-    pursuer_point_x: float
-    pursuer_point_y: float
-    pursuer_point_z: float
-    target_pre_vx: float
-    target_pre_vy: float
-    target_pre_yaw_rate: float
-    target_pre_roll_rate: float
-    target_post_vx: float
-    target_post_vy: float
-    target_post_yaw_rate: float
-    target_post_roll_rate: float
-    pursuer_pre_vx: float
-    pursuer_pre_vy: float
-    pursuer_pre_yaw_rate: float
-    pursuer_pre_roll_rate: float
-    pursuer_post_vx: float
-    pursuer_post_vy: float
-    pursuer_post_yaw_rate: float
-    pursuer_post_roll_rate: float
-    iterations: int
-    residual: float
-
-    @classmethod
-    def from_row(cls, row: np.ndarray) -> Contact:
-        values = dict(zip(engine.CONTACT_FIELDS, (float(v) for v in row), strict=True))
-        values["episode"] = int(values["episode"])
-        values["iterations"] = int(values["iterations"])
-        values["model"] = ("collision_model" if values["model"] == engine.MODEL_COLLISION
-                           else "compliant")
-        return cls(**values)
-
-    def as_dict(self) -> dict:
-        """JSON-friendly, units in the key names."""
-        d = asdict(self)
-        units = {"time": "s", "duration": "s", "gamma": "rad", "theta2": "rad",
-                 "closing_speed": "m/s", "peak_force": "N"}
-        out = {}
-        for key, value in d.items():
-            if key in units:
-                out[f"{key}_{units[key].replace('/', '_')}"] = value
-            elif "impulse" in key:
-                out[f"{key}_N_s"] = value
-            elif "point" in key:
-                out[f"{key}_m"] = value
-            elif key.endswith(("_vx", "_vy")):
-                out[f"{key}_m_s"] = value
-            elif key.endswith("_rate"):
-                out[f"{key}_rad_s"] = value
-            else:
-                out[key] = value
-        return out
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Result:
-    """Everything one run computed: named time series, contacts and metrics."""
+    """Everything one run computed: named time series, contacts and metrics (SI).
+
+    ``to_xarray()`` and ``to_dataframe()`` give it labelled (pitsim.results); ``summary()``
+    is the content of summary.json.
+    """
 
     scenario: Scenario
     target_vehicle: Vehicle
@@ -145,8 +85,57 @@ class Result:
     metrics: Metrics
     load_transfer: np.ndarray  # the target's lateral load transfer ratio LTR [-] (+-1: lift)
 
+    def __repr__(self) -> str:
+        return results.run_repr(self)
+
+    def _repr_html_(self) -> str:
+        return results.run_html(self)
+
+    def to_xarray(self, interval: float = 0.0) -> xr.Dataset:
+        """The run as a Dataset.
+
+        Parameters
+        ----------
+        interval : float, optional
+            Sampling of the time series [s]; 0 (the default) keeps every integration step.
+
+        Returns
+        -------
+        xarray.Dataset
+            Along ``time``: both cars' states, J, the load transfer ratio, the gap, the
+            contact force and the brake pressures; along ``contact``: every field of each
+            impulse (``contact_...``); every metric as a scalar. SI units, each with its
+            ``units`` and ``long_name`` attributes; the scenario and both vehicles as JSON
+            attributes.
+        """
+        return results.run_dataset(self, interval)
+
+    def to_dataframe(self, interval: float = 0.0) -> pd.DataFrame:
+        """The time series as a table indexed by time.
+
+        Parameters
+        ----------
+        interval : float, optional
+            Sampling [s]; 0 (the default) keeps every integration step.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of timeseries.csv (the unit ends each name), index ``time_s``.
+        """
+        import pandas as pd
+
+        return pd.DataFrame(self.timeseries(interval)).set_index("time_s")
+
     def summary(self) -> dict:
-        """The content of summary.json."""
+        """The content of summary.json.
+
+        Returns
+        -------
+        dict
+            ``metrics``, ``scenario`` (SI, marked ``units = "SI"``: it reproduces this run),
+            both vehicles and ``contacts``.
+        """
         return {
             "pitsim_version": _version(),
             "metrics": self.metrics.as_dict(),
@@ -158,7 +147,19 @@ class Result:
         }
 
     def timeseries(self, interval: float | None = None) -> dict[str, np.ndarray]:
-        """Named columns for timeseries.csv, sampled every ``interval`` seconds (0: all)."""
+        """Named columns of timeseries.csv.
+
+        Parameters
+        ----------
+        interval : float or None, optional
+            Sampling [s]; 0 keeps every integration step, None the scenario's
+            ``output_interval``.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Columns by name, the unit ending each name (``target_yaw_rate_rad_s``).
+        """
         interval = self.scenario.output_interval if interval is None else interval
         index = _sample_index(self.time, interval)
         columns = {"time_s": self.time[index]}
@@ -357,29 +358,6 @@ def solve_impact_case(case) -> dict:
     }
 
 
-@dataclass(frozen=True)
-class BatchResult:
-    """Metrics of many runs: one row per scenario, the columns of Metrics (SI)."""
-
-    status: np.ndarray  # (n,) core status; 0 = OK
-    summaries: np.ndarray  # (n, len(Metrics fields)), NaN where the status is not OK
-
-    def metrics(self, i: int) -> Metrics:
-        return Metrics.from_summary(self.summaries[i])
-
-    def error(self, i: int) -> str:
-        """The message a single run would raise for case i ('' when it succeeded)."""
-        return _STATUS_TEXT.get(int(self.status[i]), "") if self.status[i] else ""
-
-
-_STATUS_TEXT = {
-    engine.STATUS_NO_CONTACT: "the pursuer never reached the target",
-    engine.STATUS_NOT_CONVERGED: "the collision model did not converge",
-    engine.STATUS_NOT_FINITE: "a state became infinite or NaN",
-    engine.STATUS_TOO_MANY_CONTACTS: "more contacts than the limit",
-}
-
-
 def pack_scenario(scenario: Scenario) -> np.ndarray:
     """The packed core inputs of one scenario (pitsim.core.batch)."""
     from pitsim.core.batch import pack_case
@@ -412,11 +390,31 @@ def _cached_vehicle(name: str, label: str) -> Vehicle:
     return _VEHICLES[key]
 
 
-def simulate_batch(scenarios) -> BatchResult:
-    """Run many scenarios in parallel on all cores (numba threads), with the same compiled
-    physics and metrics as ``simulate``; no time series are kept."""
+def simulate_batch(scenarios: Iterable[Scenario]) -> BatchResult:
+    """Run many scenarios in parallel on all cores, with the physics and metrics of
+    ``simulate``.
+
+    Parameters
+    ----------
+    scenarios : iterable of Scenario
+        The cases, in order.
+
+    Returns
+    -------
+    BatchResult
+        Every case's metrics (no time series); the keys in which the scenarios differ are
+        its coordinates (``to_xarray()``, ``to_dataframe()``).
+
+    Raises
+    ------
+    ConfigError
+        If a scenario is inconsistent with its vehicles (as ``simulate`` would).
+    """
+    scenarios = list(scenarios)
     rows = np.stack([pack_scenario(s) for s in scenarios])
-    return simulate_rows(rows)
+    batch = simulate_rows(rows)
+    inputs, constants = batch_inputs(scenarios)
+    return BatchResult(batch.status, batch.summaries, inputs, constants)
 
 
 def simulate_rows(rows: np.ndarray) -> BatchResult:

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 
-def write_cases(out: Path, name: str, summary: dict) -> None:
+def write_cases(out: Path, name: str, summary: dict, table_format: str = "csv") -> None:
     """A small study's results: ``name``_summary.json (the whole summary) and ``name``.csv
-    (a row per entry of summary["cases"], a list of flat dicts with the same keys)."""
-    (out / f"{name}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    cases = summary["cases"]
-    with (out / f"{name}.csv").open("w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=list(cases[0]))
-        writer.writeheader()
-        writer.writerows(cases)
+    or .parquet (a row per entry of summary["cases"], a list of flat dicts with the same
+    keys; pitsim.tables), each written atomically."""
+    from pitsim.tables import write_atomic, write_table
+
+    write_atomic(out / f"{name}_summary.json",
+                 lambda tmp: tmp.write_text(json.dumps(summary, indent=2) + "\n"))
+    write_table(summary["cases"], out / name, table_format)

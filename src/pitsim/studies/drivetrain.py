@@ -38,7 +38,7 @@ SERIES_THROTTLE = 2.0
 COLORS = {"fwd": "#2a9d8f", "awd": "#e9c46a", "rwd": "#e76f51"}
 
 
-def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
+def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "csv") -> dict:
     """Run the study; write drivetrain.png/svg, drivetrain_timeseries.png/svg,
     drivetrain.csv and drivetrain_summary.json into ``out``; return the summary."""
     out = Path(out)
@@ -63,7 +63,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
                "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases}
-    write_cases(out, "drivetrain", summary)
+    write_cases(out, "drivetrain", summary, table_format)
     _plot_outcomes(cases, out)
     _plot_series(series, out)
     return summary

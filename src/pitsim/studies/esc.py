@@ -24,7 +24,9 @@ from matplotlib.patches import Polygon  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
+from pitsim.results import cases_dataset  # noqa: E402
 from pitsim.simulate import Result, simulate  # noqa: E402
+from pitsim.tables import write_table  # noqa: E402
 
 MPH = 0.44704
 COMMON = {
@@ -142,9 +144,10 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
     return save_figure(fig, out, f"fig{number}_{severity}_responses")
 
 
-def esc_study(out: str | Path, animate: bool = False) -> dict:
-    """Run the four cases; write Figs. 10-13 (PNG, SVG) and esc_summary.json into ``out``,
-    and with ``animate`` a GIF of each case (mild_esc_on.gif, ...)."""
+def esc_study(out: str | Path, animate: bool = False, table_format: str = "csv") -> dict:
+    """Run the four cases; write Figs. 10-13 (PNG, SVG), esc_summary.json and esc.csv (or
+    .parquet: a row a case) into ``out``, and with ``animate`` a GIF of each case
+    (mild_esc_on.gif, ...)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {(sev, esc): simulate(esc_scenario(sev, esc))
@@ -158,6 +161,7 @@ def esc_study(out: str | Path, animate: bool = False) -> dict:
     tmp = out / ".esc_summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     tmp.replace(out / "esc_summary.json")
+    write_table(cases_dataset({"cases": summary}), out / "esc", table_format)
     if animate:
         from pitsim.animate import animate_run
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import re
 from dataclasses import dataclass, fields
 from functools import lru_cache
@@ -26,7 +25,6 @@ import numpy as np
 from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
 from pitsim.metrics import Metrics
 from pitsim.progress import CasesProgress
-from pitsim.units import from_si
 
 CASES_FILE = "cases.jsonl"
 METRIC_NAMES = tuple(f.name for f in fields(Metrics))
@@ -157,9 +155,10 @@ def plan_grid(axes: list[Axis], base: dict) -> list[tuple[tuple[int, ...], Scena
 
 def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "study",
              progress: bool = True, distributed: bool = False, scheduler: str | None = None,
-             workers: int = 2, chunk: int = 200):
+             workers: int = 2, chunk: int = 200, table_format: str = "csv"):
     """Run (or resume) a grid study; returns its xarray Dataset and writes it to ``out``:
-    ``results.zarr`` (the Dataset) and ``results.csv`` (a row a case).
+    ``results.zarr`` (the Dataset) and ``results.csv`` (a row a case; ``table_format``
+    "parquet": results.parquet).
 
     In this process (default) the cases run on the batch path over all cores and are logged
     to ``cases.jsonl`` as they finish. With ``distributed`` (a local dask cluster of
@@ -186,7 +185,7 @@ def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "stud
                 log.flush()
                 bar.advance(len(part))
     dataset = grid_dataset(axes, cases, finished, base)
-    write_results(dataset, out)
+    write_results(dataset, out, table_format)
     return dataset
 
 
@@ -276,62 +275,19 @@ def _si_unit(key: str) -> str:
     return unit.si
 
 
-def display_values(key: str, values) -> list:
-    """Coordinates in the unit a person gives the key in (deg/s for steering_rate)."""
-    from pitsim.config import _unit_of
-
-    unit = _unit_of(Scenario.model_fields[key])
-    if unit is None:
-        return list(values)
-    return [from_si(float(v), unit.input, unit.si) for v in values]
-
-
-def write_results(dataset, out: Path) -> None:
-    """results.zarr and results.csv (the CSV in display units for the varied keys)."""
+def write_results(dataset, out: Path, table_format: str = "csv") -> None:
+    """results.zarr (the Dataset, atomically replaced) and results.csv or .parquet (a row a
+    case, SI, pitsim.tables)."""
     import shutil
 
+    from pitsim.results import annotate
+    from pitsim.tables import write_table
+
+    dataset = annotate(dataset)
     zarr_path = out / "results.zarr"
     tmp = out / ".results.zarr.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     dataset.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
     shutil.rmtree(zarr_path, ignore_errors=True)
     tmp.rename(zarr_path)
-    dims = list(dataset.dims)
-    rows = []
-    for index in itertools.product(*(range(dataset.sizes[d]) for d in dims)):
-        point = dict(zip(dims, index, strict=True))
-        row = {}
-        for d in dims:
-            value = dataset[d].values[point[d]]
-            row[d] = display_values(d, [value])[0] if isinstance(value, float | np.floating) \
-                else value
-        for name in (*METRIC_NAMES, "error"):
-            value = dataset[name].isel(point).values.item()
-            row[name] = value
-        rows.append(row)
-    header = [f"{d}_{_display_unit(d)}" if _display_unit(d) else d for d in dims]
-    header += [*METRIC_NAMES, "error"]
-    csv_tmp = out / ".results.csv.tmp"
-    import csv
-
-    with csv_tmp.open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(header)
-        for row in rows:
-            writer.writerow([_csv(v) for v in row.values()])
-    csv_tmp.replace(out / "results.csv")
-
-
-def _display_unit(key: str) -> str:
-    from pitsim.config import _unit_of
-
-    unit = _unit_of(Scenario.model_fields[key])
-    if unit is None or unit.input == "dimensionless":
-        return ""
-    return unit.input.replace("/", "_")
-
-
-def _csv(value) -> str:
-    if isinstance(value, float | np.floating):
-        return "" if math.isnan(value) else f"{value:.9g}"
-    return str(value)
+    write_table(dataset, out / "results", table_format)

@@ -29,6 +29,7 @@ import numpy as np
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
 from pitsim.metrics import Metrics
 from pitsim.progress import CasesProgress
+from pitsim.results import input_attrs, metric_attrs
 from pitsim.units import from_si, to_si
 
 METRICS = tuple(Metrics.__dataclass_fields__)
@@ -153,19 +154,26 @@ def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool):
     path.parent.mkdir(parents=True, exist_ok=True)
     inputs, choices = make_inputs()
     n = len(next(iter(inputs.values())))
-    group = zarr.open_group(str(path), mode="w")
+    # Zarr format 2 with consolidated metadata and xarray's dimension names, so that
+    # xr.open_zarr(path) opens the store as it is (inputs as coordinates, units, long names)
+    group = zarr.open_group(str(path), mode="w", zarr_format=2)
     group.attrs["spec"] = json.dumps(spec)
     group.attrs["choices"] = json.dumps(choices)
     group.attrs["keys"] = json.dumps(list(inputs))
+    case = {"_ARRAY_DIMENSIONS": ["case"]}
     for key, column in inputs.items():
-        group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"),
-                           chunks=(chunk,))
+        group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"), chunks=(chunk,),
+                           attributes={**case, **input_attrs(key, choices)})
+    case["coordinates"] = " ".join(f"input_{key}" for key in inputs)
     for name in METRICS:
-        group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8", fill_value=np.nan)
-    group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1)
+        group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8", fill_value=np.nan,
+                           attributes={**case, **metric_attrs(name)})
+    group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1,
+                       attributes={**case, "long_name": "core status (0 ok, -1 not run yet)"})
     group.create_array("chunk_done", shape=(math.ceil(n / chunk),), chunks=(1,), dtype="bool",
-                       fill_value=False)
-    return group
+                       fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["chunk"]})
+    zarr.consolidate_metadata(str(path))
+    return zarr.open_group(str(path), mode="r+")
 
 
 def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
@@ -428,15 +436,14 @@ def _unit_label(key: str) -> str:
     return "-" if unit.input == "dimensionless" else unit.input
 
 
-def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | Path
-                          ) -> list[Path]:
+def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | Path,
+                          table_format: str = "csv") -> list[Path]:
     """Full time series of the first ``count`` cases of a case store, re-simulated one by one
     (the Monte Carlo itself keeps only metrics): ``out/timeseries/case_NNNNNN.csv``."""
-    import csv
-
     import zarr
 
     from pitsim.simulate import simulate
+    from pitsim.tables import write_table
 
     group = zarr.open_group(str(store), mode="r")
     keys = json.loads(group.attrs["keys"])
@@ -452,11 +459,6 @@ def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | 
             overrides[key] = (choices[key][int(value)] if key in choices
                               else float(value) * _input_factor(key))
         columns = simulate(load_scenario(None, overrides)).timeseries()
-        path = folder / f"case_{i:06d}.csv"
-        with path.open("w", newline="") as stream:
-            writer = csv.writer(stream)
-            writer.writerow(columns)
-            for row in zip(*columns.values(), strict=True):
-                writer.writerow(f"{v:.9g}" for v in row)
+        path = write_table(columns, folder / f"case_{i:06d}", table_format)
         paths.append(path)
     return paths

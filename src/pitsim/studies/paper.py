@@ -8,7 +8,6 @@ figure is written as PNG and SVG next to the data behind it.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
 from pitsim.studies.grid import Axis, run_grid  # noqa: E402
+from pitsim.tables import write_table  # noqa: E402
 
 STEERING_RATES_DEG_S = (100, 180, 260, 340)
 SPEEDS_MPH = (40, 50, 60, 70)
@@ -93,14 +93,13 @@ def speed_figure(out: Path):
     fig.suptitle("Fig. 9: influence of speed on the target's response (contacts shaded)",
                  fontsize=10)
     paths = save_figure(fig, out, "fig9")
-    with (out / "fig9_timeseries.csv").open("w", newline="") as stream:
-        w = csv.writer(stream)
-        w.writerow(["speed_mph", "time_s", "target_yaw_rate_rad_s", "target_vy_m_s", "J_m_s"])
-        for mph, r in results.items():
-            keep = np.arange(0, len(r.time), 10)
-            for i in keep:
-                w.writerow([mph, f"{r.time[i]:.6g}", f"{r.target.yaw_rate[i]:.6g}",
-                            f"{r.target.vy[i]:.6g}", f"{r.j[i]:.6g}"])
+    rows = []
+    for mph, r in results.items():
+        for i in range(0, len(r.time), 10):
+            rows.append({"speed_mph": mph, "time_s": r.time[i],
+                         "target_yaw_rate_rad_s": r.target.yaw_rate[i],
+                         "target_vy_m_s": r.target.vy[i], "J_m_s": r.j[i]})
+    write_table(rows, out / "fig9_timeseries")
     return results, paths
 
 

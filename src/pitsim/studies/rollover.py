@@ -40,9 +40,9 @@ def static_stability_factor(vehicle: str) -> float:
 
 
 def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
-                   frictions=FRICTIONS) -> dict:
-    """Run the study; write rollover.png/svg, rollover_timeseries.png/svg, rollover.csv and
-    rollover_summary.json into ``out``; return the summary."""
+                   frictions=FRICTIONS, table_format: str = "csv") -> dict:
+    """Run the study; write rollover.png/svg, rollover_timeseries.png/svg, rollover.csv (or
+    .parquet) and rollover_summary.json into ``out``; return the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = []
@@ -64,7 +64,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
                                for v in vehicles for mu in frictions},
         "cases": cases,
     }
-    write_cases(out, "rollover", summary)
+    write_cases(out, "rollover", summary, table_format)
     _plot_peaks(summary, out)
     _plot_series(series, out)
     return summary

@@ -1,0 +1,125 @@
+"""The one table writer of pitsim: every CSV or Parquet file any command writes.
+
+Conventions, the same for every table:
+
+- values in SI; the unit ends each column name (``steering_rate_rad_s``, ``peak_j_m_s``,
+  ``time_s``), taken from a Dataset's ``units`` attributes where the name lacks it;
+- flags are ``true`` / ``false`` in CSV (native booleans in Parquet); a missing value (a case
+  without result) is an empty CSV field (null in Parquet);
+- floats with all their digits (they read back to the same number);
+- written to a temporary file in the same folder and renamed into place, so that a reader
+  never sees half a table and an interrupted write leaves the old file.
+
+Parquet needs pyarrow (``pip install "pitsim[parquet]"``).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import typing
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from pitsim.config import ConfigError
+from pitsim.results import with_unit
+
+if typing.TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+FORMATS = ("csv", "parquet")
+
+__all__ = ["FORMATS", "table_frame", "write_atomic", "write_table"]
+
+
+def write_atomic(path: Path, writer: Callable[[Path], object]) -> None:
+    """Call ``writer(tmp)`` on a temporary file beside ``path``, then rename it to ``path``
+    (atomic on one file system); the temporary file is removed if the writer fails."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        writer(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def table_frame(data) -> pd.DataFrame:
+    """The rows of a table as a DataFrame, the unit ending each column name.
+
+    ``data``: an xarray Dataset (its dimensions become columns; units from the ``units``
+    attributes), a DataFrame, a mapping of column name to values, or a list of flat dicts.
+    """
+    import pandas as pd
+    import xarray as xr
+
+    if isinstance(data, xr.Dataset):
+        from pitsim.results import dataframe_of
+
+        units = {str(name): data[name].attrs.get("units", "") for name in data.variables}
+        frame = dataframe_of(data).reset_index()
+        return frame.rename(columns={c: with_unit(str(c), units.get(str(c), ""))
+                                     for c in frame.columns})
+    if isinstance(data, pd.DataFrame):
+        return data.reset_index(drop=data.index.name is None)
+    if isinstance(data, Mapping):
+        return pd.DataFrame(dict(data))
+    return pd.DataFrame(list(data))
+
+
+def write_table(data, path: str | Path, format: str = "csv") -> Path:
+    """Write a table by the conventions above.
+
+    Parameters
+    ----------
+    data : xarray.Dataset, pandas.DataFrame, mapping or list of dict
+        The rows (see :func:`table_frame`).
+    path : str or pathlib.Path
+        The file, without or with its suffix (``DIR/results`` or ``DIR/results.csv``).
+    format : {"csv", "parquet"}, optional
+        The file format.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written, ending in ``.csv`` or ``.parquet``.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown format, or Parquet without pyarrow.
+    """
+    if format not in FORMATS:
+        raise ConfigError(f"--format {format!r}: must be one of {', '.join(FORMATS)}")
+    path = Path(path)
+    if path.suffix in (".csv", ".parquet"):
+        path = path.with_suffix("")
+    path = path.parent / f"{path.name}.{format}"
+    frame = table_frame(data)
+    if format == "parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ConfigError("--format parquet needs pyarrow: pip install 'pitsim[parquet]'"
+                              ) from None
+        write_atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+        return path
+    write_atomic(path, lambda tmp: _csv_frame(frame).to_csv(tmp, index=False))
+    return path
+
+
+def _csv_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    """Flags as ``true``/``false``, missing ones empty (pandas would write True, <NA>)."""
+    frame = frame.copy()
+    for name in frame.columns:
+        column = frame[name]
+        if column.dtype == bool or str(column.dtype) == "boolean":
+            text = column.astype("boolean").map({True: "true", False: "false"},
+                                                na_action="ignore")
+            frame[name] = text.astype(object).where(column.notna(), "")
+    return frame

@@ -112,6 +112,16 @@ def _json_default(value):
     raise TypeError(f"cannot write {type(value)} to JSON")
 
 
+def _core_is_cached() -> bool:
+    """Whether numba's cache holds the compiled run (so this run will not compile)."""
+    from pitsim.core import engine
+
+    try:  # numba's cache index of the dispatcher (a private attribute: guarded)
+        return Path(engine.run_maneuver._cache._cache_file._index_path).is_file()
+    except AttributeError:
+        return False
+
+
 def _summary_table(result) -> Table:
     m = result.metrics
     deg = math.degrees
@@ -157,8 +167,8 @@ def run(
     try:
         overrides = dict(parse_assignment(a) for a in assignments or [])
         chosen = load_scenario(scenario, overrides)
-        if not quiet:
-            console.print("simulating (the first run compiles the core, ~20 s) ...",
+        if not quiet and not _core_is_cached():
+            console.print("compiling the core for this machine (once, about 20 s) ...",
                           style="dim")
         result = simulate(chosen)
     except (ConfigError, SimulationError) as exc:

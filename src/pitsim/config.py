@@ -138,7 +138,13 @@ class Vehicle(_Model):
         return self.mass_rolling + self.mass_nonrolling
 
     def params(self) -> VehicleParams:
-        """The core's named parameters (SI)."""
+        """Give the core's named parameters of this vehicle.
+
+        Returns
+        -------
+        pitsim.core.types.VehicleParams
+            The parameters in SI units, as the compiled core takes them.
+        """
         return VehicleParams(
             a=self.a, b=self.b, cornering_front=self.cornering_stiffness_front,
             cornering_rear=self.cornering_stiffness_rear, roll_damping=self.roll_damping,
@@ -153,7 +159,18 @@ class Vehicle(_Model):
             brake_gain_rear=self.brake_gain_rear, drive_front_share=self.drive_front_share)
 
     def check_consistency(self, label: str) -> None:
-        """Physical consistency beyond single-field ranges (raises ConfigError)."""
+        """Check physical consistency beyond the single-field ranges.
+
+        Parameters
+        ----------
+        label : str
+            How the error message names this vehicle.
+
+        Raises
+        ------
+        ConfigError
+            If the body would fall over on its springs or its inertias are inconsistent.
+        """
         mrh = self.mass_rolling * self.roll_arm
         if self.roll_stiffness <= mrh * GRAVITY:
             raise ConfigError(
@@ -246,7 +263,13 @@ class Scenario(_Model):
         "give up when the pursuer has not reached the target this long after steer_start"))
 
     def resolved_recontact_duration(self) -> float:
-        """[s] Duration of the compliant successive contacts."""
+        """Give the duration of the compliant successive contacts.
+
+        Returns
+        -------
+        float
+            ``recontact_duration`` if set, else ``collision_duration``, else 0.01 [s].
+        """
         if self.recontact_duration > 0:
             return self.recontact_duration
         return self.collision_duration if self.collision_duration > 0 else 0.01
@@ -380,7 +403,25 @@ def vehicle_presets() -> list[str]:
 
 
 def load_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle:
-    """A Vehicle from a preset name (``big_sedan``) or a TOML file path."""
+    """Load a vehicle from a preset name or a TOML file.
+
+    Parameters
+    ----------
+    name_or_path : str
+        A preset (``big_sedan``, ``suv``) or the path of a vehicle TOML file.
+    label : str, optional
+        How error messages name it (``target_vehicle``, ...).
+
+    Returns
+    -------
+    Vehicle
+        The validated vehicle (SI).
+
+    Raises
+    ------
+    ConfigError
+        If it is neither a preset nor a file, or a value is out of range.
+    """
     if name_or_path in vehicle_presets():
         text = (resources.files("pitsim") / "vehicles" / f"{name_or_path}.toml").read_text()
         data = tomllib.loads(text)
@@ -411,7 +452,26 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
 
 def load_scenario(path: str | Path | None = None, overrides: dict | None = None) -> Scenario:
-    """A Scenario from an optional TOML file and ``KEY: VALUE`` overrides."""
+    """Load a scenario from an optional file and ``KEY: VALUE`` overrides.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        A scenario TOML file, or a run's ``summary.json`` (its scenario: the same run again).
+    overrides : dict, optional
+        Keys that replace the file's, as ``--set`` gives them (a bare number in the key's
+        listed unit, a string with its own unit).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario (SI).
+
+    Raises
+    ------
+    ConfigError
+        One line per problem, naming the key and its allowed range.
+    """
     data: dict = {}
     where = "scenario"
     if path is not None:

@@ -6,6 +6,7 @@ run and a batch of a million give them identically; this module names them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -51,11 +52,29 @@ class Metrics:
     wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
 
     def as_dict(self) -> dict:
+        """Give the metrics as a dict.
+
+        Returns
+        -------
+        dict
+            Every field by name (the unit ends each name).
+        """
         return asdict(self)
 
     @classmethod
-    def from_summary(cls, summary) -> Metrics:
-        """From a RunSummary (or a row of its values, in its field order)."""
+    def from_summary(cls, summary: Sequence[float]) -> Metrics:
+        """Name a RunSummary of the core.
+
+        Parameters
+        ----------
+        summary : RunSummary or sequence of float
+            The core's summary of one run, or a batch row of its values in field order.
+
+        Returns
+        -------
+        Metrics
+            Counts as int, flags as bool.
+        """
         values = [float(v) for v in summary]
         for i in (9, 10):
             values[i] = int(values[i])

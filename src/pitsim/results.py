@@ -1,18 +1,18 @@
 """One family of labelled results: a run, a batch, a grid and a Monte Carlo study.
 
-Each result converts to an :class:`xarray.Dataset` (``to_xarray()``) and a
-:class:`pandas.DataFrame` (``to_dataframe()``), has a short ``repr`` and an HTML view for
+Each result converts to an `xarray.Dataset` (``to_xarray()``) and a
+`pandas.DataFrame` (``to_dataframe()``), has a short ``repr`` and an HTML view for
 notebooks. Nothing here lists a metric, a contact field or a scenario key by hand: the names,
 units and types come from the declarations, so that a field added there appears everywhere:
 
-- metrics: :class:`pitsim.metrics.Metrics` (the SI unit is the end of each name, e.g.
+- metrics: `pitsim.metrics.Metrics` (the SI unit is the end of each name, e.g.
   ``peak_yaw_rate_rad_s``; the batch columns are its fields in order);
-- contacts: :class:`pitsim.core.engine.ContactRow` (units from the field names:
-  :func:`contact_unit`);
-- inputs: :class:`pitsim.config.Scenario` (each key's SI unit and description).
+- contacts: `pitsim.core.engine.ContactRow` (units from the field names:
+  `contact_unit`);
+- inputs: `pitsim.config.Scenario` (each key's SI unit and description).
 
 Conventions, the same in every Dataset and table: values in SI; a variable's ``units`` and
-``long_name`` attributes; in tables (:mod:`pitsim.tables`) the unit ends the column name.
+``long_name`` attributes; in tables (`pitsim.tables`) the unit ends the column name.
 """
 
 from __future__ import annotations
@@ -161,31 +161,53 @@ def contact_key(name: str) -> str:
     return with_unit(name, contact_unit(name))
 
 
-def _contact_from_row(cls, row: np.ndarray):
-    """A Contact from a row of the core's contact table (its values in field order)."""
-    values = {}
-    for name, value in zip(engine.CONTACT_FIELDS, row, strict=True):
-        kind = contact_type(name)
-        if kind is str:  # the model code
-            values[name] = ("collision_model" if value == engine.MODEL_COLLISION
-                            else "compliant")
-        else:
-            values[name] = kind(value)
-    return cls(**values)
+# The fields of a Contact: those of the core's contact row, with their Python types.
+_ContactFields = make_dataclass(
+    "_ContactFields", [(name, contact_type(name)) for name in engine.CONTACT_FIELDS],
+    frozen=True)
 
 
-def _contact_as_dict(self) -> dict:
-    """JSON-friendly, the unit at the end of each key (``impulse_x_N_s``)."""
-    return {contact_key(f.name): getattr(self, f.name) for f in fields(self)}
+class Contact(_ContactFields):
+    """One impulse: the first collision or a successive compliant contact.
 
+    ``model`` is "collision_model" (Eqs. 7-14) or "compliant". The fields are those of the
+    core's contact row (``pitsim.core.engine.ContactRow``, where each is declared with its
+    meaning), in SI units and body frames; `contact_unit` gives each field's unit.
+    """
 
-Contact = make_dataclass(
-    "Contact", [(name, contact_type(name)) for name in engine.CONTACT_FIELDS], frozen=True,
-    namespace={"from_row": classmethod(_contact_from_row), "as_dict": _contact_as_dict,
-               "__module__": __name__})
-Contact.__doc__ = """One impulse: the first collision (``model`` "collision_model") or a successive
-compliant contact ("compliant"). Its fields are those of the core's contact row
-(pitsim.core.engine.ContactRow), SI units, body frames; units: :func:`contact_unit`."""
+    @classmethod
+    def from_row(cls, row: np.ndarray) -> Contact:
+        """Name a row of the core's contact table.
+
+        Parameters
+        ----------
+        row : numpy.ndarray
+            The values of one ``ContactRow``, in its field order.
+
+        Returns
+        -------
+        Contact
+            The impulse, counts as int and the model as its name.
+        """
+        values: dict[str, Any] = {}
+        for name, value in zip(engine.CONTACT_FIELDS, row, strict=True):
+            kind = contact_type(name)
+            if kind is str:  # the model code
+                values[name] = ("collision_model" if value == engine.MODEL_COLLISION
+                                else "compliant")
+            else:
+                values[name] = kind(value)
+        return cls(**values)
+
+    def as_dict(self) -> dict:
+        """Give the contact as JSON-friendly data.
+
+        Returns
+        -------
+        dict
+            Every field, the unit at the end of each key (``impulse_x_N_s``).
+        """
+        return {contact_key(f.name): getattr(self, f.name) for f in fields(self)}
 
 
 # --- scenario keys ---------------------------------------------------------------------------
@@ -196,7 +218,7 @@ def scenario_unit(key: str) -> str:
     Parameters
     ----------
     key : str
-        A key of :class:`pitsim.Scenario`.
+        A key of `pitsim.Scenario`.
 
     Returns
     -------
@@ -249,7 +271,7 @@ class _Labelled:
         Returns
         -------
         pandas.DataFrame
-            The columns of :meth:`to_xarray` along its dimensions; metrics declared as
+            The columns of `to_xarray` along its dimensions; metrics declared as
             integers or flags get pandas' nullable ``Int64`` and ``boolean`` types (missing
             where a case has no result).
         """
@@ -303,6 +325,8 @@ def dataframe_of(dataset: xr.Dataset) -> pd.DataFrame:
         One row per point of the Dataset's dimensions (its index), a column per variable.
     """
     frame = dataset.to_dataframe()
+    inputs = [str(c) for c in dataset.coords if c in frame.columns]  # the inputs first
+    frame = frame[inputs + [c for c in frame.columns if c not in inputs]]
     types = metric_types()
     for name in frame.columns:
         declared = types.get(name)
@@ -326,7 +350,7 @@ class BatchResult(_Labelled):
         status is not OK; column ``j`` is ``metric_names()[j]``.
     inputs : dict
         The scenario keys that differ between the cases, ``{key: (n,) values}`` (SI floats,
-        or names): the coordinates of :meth:`to_xarray`.
+        or names): the coordinates of `to_xarray`.
     constants : dict
         The keys shared by every case (SI), kept as an attribute.
     """
@@ -352,7 +376,7 @@ class BatchResult(_Labelled):
         Returns
         -------
         Metrics
-            Its metrics (meaningless, NaN, when the case failed: see :meth:`error`).
+            Its metrics (meaningless, NaN, when the case failed: see `error`).
         """
         return Metrics.from_summary(self.summaries[i])
 
@@ -430,7 +454,7 @@ def batch_inputs(scenarios: list[Scenario]) -> tuple[dict[str, np.ndarray], dict
 
 @dataclass(frozen=True, repr=False)
 class StudyResult(_Labelled):
-    """A finished (or interrupted) study opened from its folder (:func:`open_study`).
+    """A finished (or interrupted) study opened from its folder (`open_study`).
 
     Attributes
     ----------
@@ -659,8 +683,9 @@ def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
                 fixed: dict[str, Any] | None = None, out: str | Path = "pitsim-mc",
                 workers: int = 2, chunk: int = 1000, resume: bool = False,
                 progress: bool = False) -> StudyResult:
-    """Run (or resume) a Monte Carlo study on a local dask cluster, as ``pitsim study
-    montecarlo`` does.
+    """Run (or resume) a Monte Carlo study on a local dask cluster.
+
+    As ``pitsim study montecarlo`` does.
 
     Parameters
     ----------

@@ -59,7 +59,19 @@ class Track:
     roll_angle: np.ndarray  # [rad]
     steer: np.ndarray  # front road-wheel angle [rad]
 
-    def sample(self, index) -> Track:
+    def sample(self, index: int | slice | np.ndarray) -> Track:
+        """Take some samples of every series.
+
+        Parameters
+        ----------
+        index : int, slice or array of int
+            Which samples.
+
+        Returns
+        -------
+        Track
+            The same car at those samples.
+        """
         return Track(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
@@ -237,9 +249,29 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
 
 
 def simulate(scenario: Scenario | None = None) -> Result:
-    """Simulate one PIT maneuver from steering onset until ``duration_after_contact`` after
-    the first contact. Raises ConfigError for inconsistent input and SimulationError when the
-    physics cannot give an answer (no contact, a collision solve that does not converge)."""
+    """Simulate one PIT maneuver.
+
+    From the start of the pursuer's steering until ``duration_after_contact`` after the
+    first contact.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        The maneuver; None is the paper's nominal case (``Scenario()``).
+
+    Returns
+    -------
+    Result
+        Time series, contacts and metrics (SI); ``.to_xarray()``, ``.to_dataframe()``.
+
+    Raises
+    ------
+    ConfigError
+        If the scenario is inconsistent with its vehicles.
+    SimulationError
+        If the physics cannot give an answer (no contact, a collision solve that does not
+        converge, ...).
+    """
     scenario = scenario or Scenario()
     target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
@@ -391,8 +423,9 @@ def _cached_vehicle(name: str, label: str) -> Vehicle:
 
 
 def simulate_batch(scenarios: Iterable[Scenario]) -> BatchResult:
-    """Run many scenarios in parallel on all cores, with the physics and metrics of
-    ``simulate``.
+    """Run many scenarios in parallel on all cores.
+
+    The physics and metrics are those of ``simulate``, bit for bit.
 
     Parameters
     ----------

@@ -20,12 +20,14 @@ import tempfile
 import typing
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 from pitsim.config import ConfigError
 from pitsim.results import with_unit
 
 if typing.TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
+    import xarray as xr
 
 FORMATS = ("csv", "parquet")
 
@@ -72,13 +74,14 @@ def table_frame(data) -> pd.DataFrame:
     return pd.DataFrame(list(data))
 
 
-def write_table(data, path: str | Path, format: str = "csv") -> Path:
+def write_table(data: xr.Dataset | pd.DataFrame | Mapping[str, Any] | list[dict],
+                path: str | Path, format: str = "csv") -> Path:
     """Write a table by the conventions above.
 
     Parameters
     ----------
     data : xarray.Dataset, pandas.DataFrame, mapping or list of dict
-        The rows (see :func:`table_frame`).
+        The rows (see `table_frame`).
     path : str or pathlib.Path
         The file, without or with its suffix (``DIR/results`` or ``DIR/results.csv``).
     format : {"csv", "parquet"}, optional

@@ -1,0 +1,102 @@
+"""The public API is what the README shows: ``pitsim.__all__``, documented (numpydoc), typed.
+
+"Public" means: every object in ``pitsim.__all__``, the public methods and properties that
+its classes define themselves (not those inherited from pydantic or the standard library),
+and the members of ``pitsim.tables`` listed in docs/api.md. Everything else is internal.
+"""
+
+import inspect
+import re
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import pytest
+from numpydoc.validate import validate
+
+import pitsim
+import pitsim.tables
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# numpydoc checks every public function and method must pass: a docstring whose summary is
+# one line ending in a period, every parameter documented with a description, a Returns
+# section with a description, no unknown parameter.
+FUNCTION_CHECKS = {"GL08", "SS01", "SS03", "SS06", "PR01", "PR02", "PR07", "RT01", "RT03",
+                   "GL02", "GL03"}
+# Classes: a one-line summary. Their fields are documented where they are declared (the
+# pydantic Field descriptions, `pitsim run --help`; the comments of Metrics and ContactRow).
+CLASS_CHECKS = {"GL08", "SS01", "SS03", "SS06"}
+
+
+def public_objects():
+    """(qualified name, object) of every public function, method and class."""
+    found = []
+    for name in pitsim.__all__:
+        obj = getattr(pitsim, name)
+        found.append((f"{obj.__module__}.{obj.__qualname__}", obj))
+        if inspect.isclass(obj):
+            for member, value in vars(obj).items():
+                if member.startswith("_"):
+                    continue
+                if isinstance(value, classmethod | staticmethod):
+                    value = value.__func__
+                if inspect.isfunction(value):
+                    found.append((f"{obj.__module__}.{obj.__qualname__}.{member}", value))
+    found.append(("pitsim.tables.write_table", pitsim.tables.write_table))
+    return found
+
+
+def test_all_is_what_the_package_exports_and_the_readme_and_docs_show():
+    assert sorted(pitsim.__all__) == pitsim.__all__
+    assert len(set(pitsim.__all__)) == len(pitsim.__all__)
+    readme = (ROOT / "README.md").read_text()
+    api = (ROOT / "docs" / "api.md").read_text()
+    for name in pitsim.__all__:
+        assert hasattr(pitsim, name)
+        assert re.search(rf"::: pitsim(\.simulate)?\.{name}\b", api), f"{name} not in docs/api.md"
+    for name in ("simulate", "simulate_batch", "open_study", "Scenario", "ConfigError",
+                 "SimulationError", "to_dataframe", "to_xarray"):
+        assert name in readme
+    assert "pitsim.simulate.simulate_batch" not in readme  # the AttributeError of issue 11
+    assert issubclass(pitsim.ConfigError, ValueError)
+    assert issubclass(pitsim.SimulationError, RuntimeError)
+    assert callable(pitsim.simulate) and callable(pitsim.simulate_batch)
+
+
+@pytest.mark.parametrize("qualname, obj", public_objects(), ids=lambda v: v
+                         if isinstance(v, str) else "")
+def test_numpydoc_docstring(qualname, obj):
+    checks = CLASS_CHECKS if inspect.isclass(obj) else FUNCTION_CHECKS
+    errors = [f"{code}: {message}" for code, message in validate(qualname)["errors"]
+              if code in checks]
+    assert not errors, f"{qualname}: " + "; ".join(errors)
+
+
+@pytest.mark.parametrize("qualname, obj", [(q, o) for q, o in public_objects()
+                                           if not inspect.isclass(o)],
+                         ids=lambda v: v if isinstance(v, str) else "")
+def test_type_hints(qualname, obj):
+    signature = inspect.signature(obj)
+    for name, parameter in signature.parameters.items():
+        if name in ("self", "cls"):
+            continue
+        assert parameter.annotation is not inspect.Parameter.empty, f"{qualname}({name})"
+    if obj.__name__ != "__init__":
+        assert signature.return_annotation is not inspect.Signature.empty, qualname
+
+
+def test_package_is_typed():
+    assert (resources.files("pitsim") / "py.typed").is_file()
+
+
+def test_api_reference_builds_without_warnings(tmp_path):
+    """The API reference site (mkdocs + mkdocstrings, strict: a warning fails)."""
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q",
+                           "-f", str(ROOT / "mkdocs.yml"), "-d", str(tmp_path / "site")],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    page = (tmp_path / "site" / "api" / "index.html").read_text()
+    for name in ("simulate_batch", "open_study", "to_dataframe", "write_table"):
+        assert name in page

@@ -54,7 +54,7 @@ def test_run_as_dataset_and_dataframe(nominal):
     assert ds.sizes["contact"] == m.n_impulses == len(nominal.contacts)
     assert ds["time"].attrs["units"] == "s"
     assert ds["target_yaw_rate_rad_s"].attrs["units"] == "rad/s"
-    assert ds["peak_j_m_s"].attrs == {"units": "m/s", "long_name": "peak j"}
+    assert ds["peak_j_m_s"].attrs == {"units": "m/s", "long_name": "peak J"}
     # the metrics are those of the series they sit beside (J of Eq. 15, the yaw rate)
     assert float(ds["peak_j_m_s"]) == pytest.approx(float(ds["J_m_s"].max()), rel=1e-12)
     assert float(ds["peak_yaw_rate_rad_s"]) == float(abs(ds["target_yaw_rate_rad_s"]).max())

@@ -91,7 +91,8 @@ def long_name(name: str) -> str:
     suffix = "_" + unit_suffix(unit) if unit != DIMENSIONLESS else ""
     if suffix and name.endswith(suffix):
         name = name[: -len(suffix)]
-    return name.replace("_", " ")
+    words = ["J" if word == "j" else word for word in name.split("_")]  # J of Eq. 15
+    return " ".join(words)
 
 
 # --- metrics ---------------------------------------------------------------------------------
@@ -281,10 +282,17 @@ class _Labelled:
         data = self.to_xarray()
         sizes = ", ".join(f"{d}: {n}" for d, n in data.sizes.items())
         lines = [(str(name), _range_text(data[name])) for name in data.coords]
+        if "error" in data:
+            errors = np.asarray(data["error"].values)
+            lines.append(("cases with a result", f"{int((errors == '').sum())} of {errors.size}"))
+        metrics = [str(name) for name in data.data_vars if name in metric_types()]
+        lines.append(("metrics", ", ".join(metrics)))
         return f"{self._label} ({sizes}; {len(data.data_vars)} variables)", lines
 
     def __repr__(self) -> str:
         head, lines = self._describe()
+        lines = lines[:-1] + [("metrics", f"{len(lines[-1][1].split(', '))} (.to_xarray() "
+                                          "lists them)")]
         shown = "\n".join(f"  {name}: {text}" for name, text in lines[:8])
         more = f"\n  ... {len(lines) - 8} more" if len(lines) > 8 else ""
         return f"<pitsim {head}>" + (f"\n{shown}{more}" if lines else "")

@@ -180,3 +180,13 @@ def test_table_writer_conventions(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]  # no temporary file left
     with pytest.raises(pitsim.ConfigError, match="csv, parquet"):
         write_table(frame, tmp_path / "t", "xlsx")
+
+
+def test_metrics_name_the_core_summary_field_by_field():
+    """Metrics (pitsim.metrics) names the core's RunSummary in its field order: each name is
+    the core's, ended by its SI unit; the batch columns and Metrics.from_summary rely on it."""
+    from pitsim.results import unit_suffix
+
+    for core, named in zip(RunSummary._fields, metric_names(), strict=True):
+        suffix = unit_suffix(unit_from_name(named))
+        assert named in (core, f"{core}_{suffix}"), (core, named)

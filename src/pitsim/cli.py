@@ -39,8 +39,14 @@ def _keys_epilog() -> str:
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")]
 def _table_format(value: str) -> str:
+    """Check --format before anything runs (parquet needs the optional pyarrow)."""
     if value not in ("csv", "parquet"):
         raise typer.BadParameter(f"{value!r}: must be csv or parquet")
+    if value == "parquet":
+        import importlib.util
+
+        if importlib.util.find_spec("pyarrow") is None:
+            raise typer.BadParameter("parquet needs pyarrow: pip install 'pitsim[parquet]'")
     return value
 
 

@@ -22,7 +22,7 @@ from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
 from pitsim.studies.grid import Axis, run_grid  # noqa: E402
-from pitsim.tables import write_table  # noqa: E402
+from pitsim.tables import write_atomic, write_table  # noqa: E402
 
 STEERING_RATES_DEG_S = (100, 180, 260, 340)
 SPEEDS_MPH = (40, 50, 60, 70)
@@ -134,6 +134,7 @@ def paper_figures(out: str | Path, progress: bool = True) -> dict:
                   "| speed [mph] | first contact [s] | episode starts [s] | abs(index) [deg/s] | "
                   "peak abs(yaw rate) [deg/s] | peak J [m/s] | heading change [deg] |\n"
                   "|---|---|---|---|---|---|---|\n" + "\n".join(rows))
-    (out / "tables.md").write_text("\n\n".join(tables) + "\n")
+    text = "\n\n".join(tables) + "\n"
+    write_atomic(out / "tables.md", lambda tmp: tmp.write_text(text))
     made["tables"] = out / "tables.md"
     return made

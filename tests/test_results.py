@@ -168,6 +168,23 @@ def test_small_study_folder_opens(tmp_path):
         open_study(tmp_path / "nothing")
 
 
+def test_esc_study_folder_opens(tmp_path):
+    """esc_summary.json is {case name: {...}} with a nested "impact" table."""
+    import json
+
+    summary = {name: {"spin_out": name.endswith("off"), "peak_yaw_rate_deg_s": 60.0 + i,
+                      "peak_brake_pressure_bar": 1.5 * i,
+                      "impact": {"speed_m_s": 22.352, "steering_rate_deg_s": 120.0}}
+               for i, name in enumerate(("mild_esc_on", "mild_esc_off"))}
+    (tmp_path / "esc_summary.json").write_text(json.dumps(summary))
+    ds = open_study(tmp_path).to_xarray()
+    assert ds["case_name"].values.tolist() == ["mild_esc_on", "mild_esc_off"]
+    assert ds["peak_yaw_rate_deg_s"].attrs["units"] == "deg/s"
+    assert ds["peak_brake_pressure_bar"].attrs["units"] == "bar"
+    assert ds["impact_speed_m_s"].attrs["units"] == "m/s"
+    assert ds["spin_out"].values.tolist() == [False, True]
+
+
 def test_table_writer_conventions(tmp_path):
     values = np.array([0.1 + 0.2, 1 / 3, np.nan])
     frame = pd.DataFrame({"x_m": values, "flag": pd.array([True, None, False], "boolean")})

@@ -42,10 +42,12 @@ __all__ = ["BatchResult", "Contact", "StudyResult", "contact_unit", "metric_name
 DIMENSIONLESS = "1"  # the units attribute of a pure number (CF conventions)
 
 # A name ending in one of these carries that SI unit (longest suffixes first).
-_SUFFIX_UNITS = (("_rad_s2", "rad/s^2"), ("_rad_s", "rad/s"), ("_m_s2", "m/s^2"),
-                 ("_m_s", "m/s"), ("_N_s", "N s"), ("_N_m", "N m"), ("_rad", "rad"),
-                 ("_deg", "deg"), ("_kg", "kg"), ("_Pa", "Pa"), ("_J", "J"), ("_N", "N"),
-                 ("_s", "s"), ("_m", "m"))
+# The small studies' columns in degrees, mph or bar say so in the same way.
+_SUFFIX_UNITS = (("_rad_s2", "rad/s^2"), ("_rad_s", "rad/s"), ("_deg_s", "deg/s"),
+                 ("_m_s2", "m/s^2"), ("_m_s", "m/s"), ("_N_s", "N s"), ("_N_m", "N m"),
+                 ("_rad", "rad"), ("_deg", "deg"), ("_kg", "kg"), ("_Pa", "Pa"),
+                 ("_bar", "bar"), ("_mph", "mph"), ("_J", "J"), ("_N", "N"), ("_s", "s"),
+                 ("_m", "m"))
 
 
 def unit_from_name(name: str) -> str:
@@ -286,13 +288,14 @@ class _Labelled:
             errors = np.asarray(data["error"].values)
             lines.append(("cases with a result", f"{int((errors == '').sum())} of {errors.size}"))
         metrics = [str(name) for name in data.data_vars if name in metric_types()]
-        lines.append(("metrics", ", ".join(metrics)))
+        if len(metrics) == len(metric_types()):  # a small study has its own columns
+            lines.append(("metrics", ", ".join(metrics)))
         return f"{self._label} ({sizes}; {len(data.data_vars)} variables)", lines
 
     def __repr__(self) -> str:
         head, lines = self._describe()
-        lines = lines[:-1] + [("metrics", f"{len(lines[-1][1].split(', '))} (.to_xarray() "
-                                          "lists them)")]
+        if lines and lines[-1][0] == "metrics":
+            lines[-1] = ("metrics", f"{len(lines[-1][1].split(', '))} (.to_xarray() lists them)")
         shown = "\n".join(f"  {name}: {text}" for name, text in lines[:8])
         more = f"\n  ... {len(lines) - 8} more" if len(lines) > 8 else ""
         return f"<pitsim {head}>" + (f"\n{shown}{more}" if lines else "")
@@ -534,7 +537,10 @@ def open_study(folder: str | Path) -> StudyResult:
     summaries = sorted(folder.glob("*_summary.json"))
     if summaries:
         kind = summaries[0].name.removesuffix("_summary.json")
-        return StudyResult(cases_dataset(json.loads(summaries[0].read_text())), kind, folder)
+        summary = json.loads(summaries[0].read_text())
+        if "cases" not in summary:  # the ESC study: {case name: {...}}
+            summary = {"cases": summary}
+        return StudyResult(cases_dataset(summary), kind, folder)
     raise ConfigError(f"{folder}: no study found (expected results.zarr or *_summary.json)")
 
 

@@ -36,8 +36,8 @@ if typing.TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
     import xarray as xr
 
-__all__ = ["BatchResult", "Contact", "StudyResult", "contact_unit", "metric_names", "open_study",
-           "scenario_unit", "unit_from_name"]
+__all__ = ["BatchResult", "Contact", "StudyResult", "contact_unit", "grid", "metric_names",
+           "monte_carlo", "open_study", "scenario_unit", "unit_from_name"]
 
 DIMENSIONLESS = "1"  # the units attribute of a pure number (CF conventions)
 
@@ -732,6 +732,11 @@ def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
     ------
     ConfigError
         For a bad distribution, key or value, or an existing study without ``resume``.
+
+    Notes
+    -----
+    The cluster's workers are new processes that import the calling script: in a script, call
+    this under ``if __name__ == "__main__":`` (a notebook needs nothing).
     """
     from pitsim.studies.montecarlo import Sample, run_montecarlo
 

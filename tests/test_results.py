@@ -207,3 +207,12 @@ def test_metrics_name_the_core_summary_field_by_field():
     for core, named in zip(RunSummary._fields, metric_names(), strict=True):
         suffix = unit_suffix(unit_from_name(named))
         assert named in (core, f"{core}_{suffix}"), (core, named)
+
+
+def test_batch_coordinates_of_optional_and_structured_keys():
+    """A key left unset in some cases (None) is NaN; a structured value is its JSON text."""
+    from pitsim.results import _coordinate
+
+    assert np.isnan(_coordinate([None, 2.5])[0]) and _coordinate([None, 2.5])[1] == 2.5
+    assert _coordinate(["left", "right"]).tolist() == ["left", "right"]
+    assert _coordinate([{"time": [0, 1]}, None]).tolist() == ['{"time": [0, 1]}', "null"]

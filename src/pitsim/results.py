@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, _unit_of
+from pitsim.config import ConfigError, Scenario, Unit, _unit_of
 from pitsim.core import engine
 from pitsim.metrics import Metrics
 
@@ -229,10 +229,25 @@ def scenario_unit(key: str) -> str:
         ``"m/s"``, ``"rad/s"``, ... as pint writes it; ``"1"`` for a ratio; ``""`` for a key
         whose value is a name (``side``, ``collision_model``, ...).
     """
-    unit = _unit_of(Scenario.model_fields[key])
+    unit = _field_unit(Scenario.model_fields[key])
     if unit is None:
         return ""
     return DIMENSIONLESS if unit.si == "dimensionless" else unit.si
+
+
+def _field_unit(field) -> Unit | None:
+    """The Unit of a quantity field, also inside ``Optional[...]``."""
+    def search(annotation) -> Unit | None:
+        for item in getattr(annotation, "__metadata__", ()):
+            if isinstance(item, Unit):
+                return item
+        for arg in typing.get_args(annotation):
+            found = search(arg)
+            if found is not None:
+                return found
+        return None
+
+    return _unit_of(field) or search(field.annotation)
 
 
 def scenario_attrs(key: str) -> dict[str, str]:
@@ -459,8 +474,21 @@ def batch_inputs(scenarios: list[Scenario]) -> tuple[dict[str, np.ndarray], dict
         if all(v == column[0] for v in column):
             constants[key] = column[0]
         else:
-            varied[key] = np.asarray(column, dtype=float if scenario_unit(key) else str)
+            varied[key] = _coordinate(column)
     return varied, constants
+
+
+def _coordinate(values: list) -> np.ndarray:
+    """A varied key's values as an array: floats (NaN for None, "not set"), flags, names,
+    or anything else (an input table) as its JSON text."""
+    if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+           for v in values):
+        return np.array([np.nan if v is None else float(v) for v in values])
+    if all(isinstance(v, bool) for v in values):
+        return np.array(values, dtype=bool)
+    if all(isinstance(v, str) for v in values):
+        return np.array(values, dtype=str)
+    return np.array([json.dumps(v, default=str) for v in values], dtype=str)
 
 
 @dataclass(frozen=True, repr=False)

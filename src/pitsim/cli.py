@@ -38,6 +38,8 @@ def _keys_epilog() -> str:
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="a fixed scenario key (repeatable)")]
+
+
 def _table_format(value: str) -> str:
     """Check --format before anything runs (parquet needs the optional pyarrow)."""
     if value not in ("csv", "parquet"):
@@ -165,8 +167,8 @@ def run(
         "--animate", help="also write animation.gif (a top view played at half speed)")] = False,
     table_format: FormatOption = "csv",
 ) -> None:
-    """Simulate one PIT maneuver; write summary.json, timeseries.csv, trajectory.png and
-    states.png into --out."""
+    """Simulate one PIT maneuver; write summary.json, scenario.toml, timeseries.csv (or
+    .parquet), trajectory.png and states.png into --out."""
     from pitsim.plots import plot_states, plot_trajectory
     from pitsim.simulate import SimulationError, simulate
 
@@ -187,10 +189,7 @@ def run(
     _write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
     from pitsim.tables import write_table
 
-    try:
-        table = write_table(result.timeseries(), out / "timeseries", table_format)
-    except ConfigError as exc:
-        _fail(str(exc))
+    table = write_table(result.timeseries(), out / "timeseries", table_format)
     _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
     _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
     if animate:
@@ -269,8 +268,8 @@ def study_grid(
     table_format: FormatOption = "csv",
 ) -> None:
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
-    Writes results.zarr (xarray) and results.csv, with cases.jsonl (in this process) or
-    cases.zarr (dask) as the log of finished cases."""
+    Writes results.zarr (xarray) and results.csv (or .parquet), with cases.jsonl (in this
+    process) or cases.zarr (dask) as the log of finished cases."""
     from pitsim.studies.grid import Axis, run_grid
 
     try:
@@ -319,7 +318,8 @@ def study_montecarlo(
     table_format: FormatOption = "csv",
 ) -> None:
     """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
-    finish), statistics.json with confidence intervals, histograms and a risk map."""
+    finish) and results.csv (or .parquet), statistics.json with confidence intervals,
+    histograms and a risk map."""
     from pitsim.results import open_study
     from pitsim.studies.montecarlo import (
         Sample,

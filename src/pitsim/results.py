@@ -168,6 +168,7 @@ def contact_key(name: str) -> str:
 _ContactFields = make_dataclass(
     "_ContactFields", [(name, contact_type(name)) for name in engine.CONTACT_FIELDS],
     frozen=True)
+_ContactFields.__module__ = __name__
 
 
 class Contact(_ContactFields):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,17 +47,21 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Track:
-    """Time series of one car: global pose, body-frame motion and steering (SI)."""
+    """Time series of one car: global pose, body-frame motion and steering (SI).
 
-    X: np.ndarray  # [m]
-    Y: np.ndarray  # [m]
-    heading: np.ndarray  # [rad]
-    vx: np.ndarray  # [m/s]
-    vy: np.ndarray  # [m/s]
-    yaw_rate: np.ndarray  # [rad/s]
-    roll_rate: np.ndarray  # [rad/s]
-    roll_angle: np.ndarray  # [rad]
-    steer: np.ndarray  # front road-wheel angle [rad]
+    Each field declares its unit (``fields(Track)[i].metadata["units"]``), which names the
+    columns of timeseries.csv (``target_yaw_rate_rad_s``).
+    """
+
+    X: np.ndarray = field(metadata={"units": "m"})  # global, along the road
+    Y: np.ndarray = field(metadata={"units": "m"})  # global, left positive
+    heading: np.ndarray = field(metadata={"units": "rad"})
+    vx: np.ndarray = field(metadata={"units": "m/s"})  # body frame
+    vy: np.ndarray = field(metadata={"units": "m/s"})  # body frame
+    yaw_rate: np.ndarray = field(metadata={"units": "rad/s"})
+    roll_rate: np.ndarray = field(metadata={"units": "rad/s"})
+    roll_angle: np.ndarray = field(metadata={"units": "rad"})
+    steer: np.ndarray = field(metadata={"units": "rad"})  # front road-wheel angle
 
     def sample(self, index: int | slice | np.ndarray) -> Track:
         """Take some samples of every series.
@@ -175,12 +179,10 @@ class Result:
         interval = self.scenario.output_interval if interval is None else interval
         index = _sample_index(self.time, interval)
         columns = {"time_s": self.time[index]}
-        names = {"X": "X_m", "Y": "Y_m", "heading": "heading_rad", "vx": "vx_m_s",
-                 "vy": "vy_m_s", "yaw_rate": "yaw_rate_rad_s", "roll_rate": "roll_rate_rad_s",
-                 "roll_angle": "roll_angle_rad", "steer": "steer_rad"}
         for car, track in (("target", self.target), ("pursuer", self.pursuer)):
-            for name, column in names.items():
-                columns[f"{car}_{column}"] = getattr(track, name)[index]
+            for f in fields(Track):
+                name = results.with_unit(f.name, f.metadata["units"])
+                columns[f"{car}_{name}"] = getattr(track, f.name)[index]
         columns["J_m_s"] = self.j[index]
         columns["target_load_transfer_ratio"] = self.load_transfer[index]
         columns["gap_m"] = self.gap[index]

@@ -117,6 +117,8 @@ def test_grid_study_from_python_and_from_its_folder(tmp_path):
         == single.peak_j_m_s
     frame = study.to_dataframe()
     assert frame.index.names == ["lateral_clearance", "steering_rate"]
+    written = pd.read_csv(write_table(frame, tmp_path / "from_frame"))  # the index is kept
+    assert written.columns[:2].tolist() == ["lateral_clearance", "steering_rate"]
     again = open_study(tmp_path)
     xr.testing.assert_identical(again.to_xarray(), ds)
     stored = xr.open_zarr(tmp_path / "results.zarr")

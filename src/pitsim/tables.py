@@ -68,7 +68,7 @@ def table_frame(data) -> pd.DataFrame:
         return frame.rename(columns={c: with_unit(str(c), units.get(str(c), ""))
                                      for c in frame.columns})
     if isinstance(data, pd.DataFrame):
-        return data.reset_index(drop=data.index.name is None)
+        return data.reset_index(drop=all(name is None for name in data.index.names))
     if isinstance(data, Mapping):
         return pd.DataFrame(dict(data))
     return pd.DataFrame(list(data))

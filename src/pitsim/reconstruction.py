@@ -36,6 +36,7 @@ from pitsim.core import impact as core
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import ContactGeometry, ImpactCoefficients, ModelOptions, VehicleState
 from pitsim.core.vehicle import kinetic_energy
+from pitsim.tables import finite
 
 RATIO_KINDS = {"tangential_ratio": core.RATIO_COULOMB, "impulse_ratio": core.RATIO_SIGNED,
                "impulse_ratio_pct_critical": core.RATIO_PERCENT_CRITICAL}
@@ -356,19 +357,6 @@ def _closing_speed(case, target, pursuer, geometry, options) -> float:
     motion = [(c.vx, c.vy, c.yaw_rate, c.roll_rate) for c in (case.target, case.pursuer)]
     normal, _ = core.contact_relative_velocity(*motion, geometry, geometry.theta2, *levers)
     return normal
-
-
-def finite(value):
-    """The same structure with every non-finite float replaced by None (JSON has no inf)."""
-    if isinstance(value, dict):
-        return {k: finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite(v) for v in value]
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 # --- case tables (the format of pitsim/validation/impact_tests.csv) -----------------------

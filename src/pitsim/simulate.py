@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Iterable
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pitsim import results
 from pitsim.config import (
     DRIVE_FRONT_SHARE,
     ConfigError,
@@ -29,6 +32,11 @@ from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
+from pitsim.results import BatchResult, Contact, batch_inputs
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    import xarray as xr
 
 MAX_CONTACTS = 200
 
@@ -39,97 +47,45 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Track:
-    """Time series of one car: global pose, body-frame motion and steering (SI)."""
+    """Time series of one car: global pose, body-frame motion and steering (SI).
 
-    X: np.ndarray  # [m]
-    Y: np.ndarray  # [m]
-    heading: np.ndarray  # [rad]
-    vx: np.ndarray  # [m/s]
-    vy: np.ndarray  # [m/s]
-    yaw_rate: np.ndarray  # [rad/s]
-    roll_rate: np.ndarray  # [rad/s]
-    roll_angle: np.ndarray  # [rad]
-    steer: np.ndarray  # front road-wheel angle [rad]
+    Each field declares its unit (``fields(Track)[i].metadata["units"]``), which names the
+    columns of timeseries.csv (``target_yaw_rate_rad_s``).
+    """
 
-    def sample(self, index) -> Track:
+    X: np.ndarray = field(metadata={"units": "m"})  # global, along the road
+    Y: np.ndarray = field(metadata={"units": "m"})  # global, left positive
+    heading: np.ndarray = field(metadata={"units": "rad"})
+    vx: np.ndarray = field(metadata={"units": "m/s"})  # body frame
+    vy: np.ndarray = field(metadata={"units": "m/s"})  # body frame
+    yaw_rate: np.ndarray = field(metadata={"units": "rad/s"})
+    roll_rate: np.ndarray = field(metadata={"units": "rad/s"})
+    roll_angle: np.ndarray = field(metadata={"units": "rad"})
+    steer: np.ndarray = field(metadata={"units": "rad"})  # front road-wheel angle
+
+    def sample(self, index: int | slice | np.ndarray) -> Track:
+        """Take some samples of every series.
+
+        Parameters
+        ----------
+        index : int, slice or array of int
+            Which samples.
+
+        Returns
+        -------
+        Track
+            The same car at those samples.
+        """
         return Track(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
-@dataclass(frozen=True)
-class Contact:
-    """One impulse: the first collision (collision model) or a successive compliant contact."""
-
-    time: float
-    episode: int
-    model: str  # "collision_model" or "compliant"
-    duration: float
-    gamma: float
-    theta2: float
-    closing_speed: float
-    impulse_x: float
-    impulse_y: float
-    pursuer_impulse_x: float
-    pursuer_impulse_y: float
-    peak_force: float
-    target_point_x: float
-    target_point_y: float
-    target_point_z: float
-    pursuer_point_x: float
-    pursuer_point_y: float
-    pursuer_point_z: float
-    target_pre_vx: float
-    target_pre_vy: float
-    target_pre_yaw_rate: float
-    target_pre_roll_rate: float
-    target_post_vx: float
-    target_post_vy: float
-    target_post_yaw_rate: float
-    target_post_roll_rate: float
-    pursuer_pre_vx: float
-    pursuer_pre_vy: float
-    pursuer_pre_yaw_rate: float
-    pursuer_pre_roll_rate: float
-    pursuer_post_vx: float
-    pursuer_post_vy: float
-    pursuer_post_yaw_rate: float
-    pursuer_post_roll_rate: float
-    iterations: int
-    residual: float
-
-    @classmethod
-    def from_row(cls, row: np.ndarray) -> Contact:
-        values = dict(zip(engine.CONTACT_FIELDS, (float(v) for v in row), strict=True))
-        values["episode"] = int(values["episode"])
-        values["iterations"] = int(values["iterations"])
-        values["model"] = ("collision_model" if values["model"] == engine.MODEL_COLLISION
-                           else "compliant")
-        return cls(**values)
-
-    def as_dict(self) -> dict:
-        """JSON-friendly, units in the key names."""
-        d = asdict(self)
-        units = {"time": "s", "duration": "s", "gamma": "rad", "theta2": "rad",
-                 "closing_speed": "m/s", "peak_force": "N"}
-        out = {}
-        for key, value in d.items():
-            if key in units:
-                out[f"{key}_{units[key].replace('/', '_')}"] = value
-            elif "impulse" in key:
-                out[f"{key}_N_s"] = value
-            elif "point" in key:
-                out[f"{key}_m"] = value
-            elif key.endswith(("_vx", "_vy")):
-                out[f"{key}_m_s"] = value
-            elif key.endswith("_rate"):
-                out[f"{key}_rad_s"] = value
-            else:
-                out[key] = value
-        return out
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Result:
-    """Everything one run computed: named time series, contacts and metrics."""
+    """Everything one run computed: named time series, contacts and metrics (SI).
+
+    ``to_xarray()`` and ``to_dataframe()`` give it labelled (pitsim.results); ``summary()``
+    is the content of summary.json.
+    """
 
     scenario: Scenario
     target_vehicle: Vehicle
@@ -145,8 +101,57 @@ class Result:
     metrics: Metrics
     load_transfer: np.ndarray  # the target's lateral load transfer ratio LTR [-] (+-1: lift)
 
+    def __repr__(self) -> str:
+        return results.run_repr(self)
+
+    def _repr_html_(self) -> str:
+        return results.run_html(self)
+
+    def to_xarray(self, interval: float = 0.0) -> xr.Dataset:
+        """The run as a Dataset.
+
+        Parameters
+        ----------
+        interval : float, optional
+            Sampling of the time series [s]; 0 (the default) keeps every integration step.
+
+        Returns
+        -------
+        xarray.Dataset
+            Along ``time``: both cars' states, J, the load transfer ratio, the gap, the
+            contact force and the brake pressures; along ``contact``: every field of each
+            impulse (``contact_...``); every metric as a scalar. SI units, each with its
+            ``units`` and ``long_name`` attributes; the scenario and both vehicles as JSON
+            attributes.
+        """
+        return results.run_dataset(self, interval)
+
+    def to_dataframe(self, interval: float = 0.0) -> pd.DataFrame:
+        """The time series as a table indexed by time.
+
+        Parameters
+        ----------
+        interval : float, optional
+            Sampling [s]; 0 (the default) keeps every integration step.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of timeseries.csv (the unit ends each name), index ``time_s``.
+        """
+        import pandas as pd
+
+        return pd.DataFrame(self.timeseries(interval)).set_index("time_s")
+
     def summary(self) -> dict:
-        """The content of summary.json."""
+        """The content of summary.json.
+
+        Returns
+        -------
+        dict
+            ``metrics``, ``scenario`` (SI, marked ``units = "SI"``: it reproduces this run),
+            both vehicles and ``contacts``.
+        """
         return {
             "pitsim_version": _version(),
             "metrics": self.metrics.as_dict(),
@@ -171,16 +176,26 @@ class Result:
         return out
 
     def timeseries(self, interval: float | None = None) -> dict[str, np.ndarray]:
-        """Named columns for timeseries.csv, sampled every ``interval`` seconds (0: all)."""
+        """Named columns of timeseries.csv.
+
+        Parameters
+        ----------
+        interval : float or None, optional
+            Sampling [s]; 0 keeps every integration step, None the scenario's
+            ``output_interval``.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Columns by name, the unit ending each name (``target_yaw_rate_rad_s``).
+        """
         interval = self.scenario.output_interval if interval is None else interval
         index = _sample_index(self.time, interval)
         columns = {"time_s": self.time[index]}
-        names = {"X": "X_m", "Y": "Y_m", "heading": "heading_rad", "vx": "vx_m_s",
-                 "vy": "vy_m_s", "yaw_rate": "yaw_rate_rad_s", "roll_rate": "roll_rate_rad_s",
-                 "roll_angle": "roll_angle_rad", "steer": "steer_rad"}
         for car, track in (("target", self.target), ("pursuer", self.pursuer)):
-            for name, column in names.items():
-                columns[f"{car}_{column}"] = getattr(track, name)[index]
+            for f in fields(Track):
+                name = results.with_unit(f.name, f.metadata["units"])
+                columns[f"{car}_{name}"] = getattr(track, f.name)[index]
         columns["J_m_s"] = self.j[index]
         columns["target_load_transfer_ratio"] = self.load_transfer[index]
         columns["gap_m"] = self.gap[index]
@@ -249,9 +264,29 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
 
 
 def simulate(scenario: Scenario | None = None) -> Result:
-    """Simulate one PIT maneuver from steering onset until ``duration_after_contact`` after
-    the first contact. Raises ConfigError for inconsistent input and SimulationError when the
-    physics cannot give an answer (no contact, a collision solve that does not converge)."""
+    """Simulate one PIT maneuver.
+
+    From the start of the pursuer's steering until ``duration_after_contact`` after the
+    first contact.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        The maneuver; None is the paper's nominal case (``Scenario()``).
+
+    Returns
+    -------
+    Result
+        Time series, contacts and metrics (SI); ``.to_xarray()``, ``.to_dataframe()``.
+
+    Raises
+    ------
+    ConfigError
+        If the scenario is inconsistent with its vehicles.
+    SimulationError
+        If the physics cannot give an answer (no contact, a collision solve that does not
+        converge, ...).
+    """
     scenario = scenario or Scenario()
     target = _cached_vehicle(scenario.target_vehicle, "target_vehicle")
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
@@ -307,27 +342,6 @@ def _check_status(raw, scenario: Scenario) -> None:
     raise SimulationError(f"the core returned an unknown status {raw.status}")
 
 
-@dataclass(frozen=True)
-class BatchResult:
-    """Metrics of many runs: one row per scenario, the columns of Metrics (SI)."""
-
-    status: np.ndarray  # (n,) core status; 0 = OK
-    summaries: np.ndarray  # (n, len(Metrics fields)), NaN where the status is not OK
-
-    def metrics(self, i: int) -> Metrics:
-        return Metrics.from_summary(self.summaries[i])
-
-    def error(self, i: int) -> str:
-        """The message a single run would raise for case i ('' when it succeeded)."""
-        return _STATUS_TEXT.get(int(self.status[i]), "") if self.status[i] else ""
-
-
-_STATUS_TEXT = {
-    engine.STATUS_NO_CONTACT: "the pursuer never reached the target",
-    engine.STATUS_NOT_CONVERGED: "the collision model did not converge",
-    engine.STATUS_NOT_FINITE: "a state became infinite or NaN",
-    engine.STATUS_TOO_MANY_CONTACTS: "more contacts than the limit",
-}
 
 
 def pack_scenario(scenario: Scenario) -> np.ndarray:
@@ -362,11 +376,32 @@ def _cached_vehicle(name: str, label: str) -> Vehicle:
     return _VEHICLES[key]
 
 
-def simulate_batch(scenarios) -> BatchResult:
-    """Run many scenarios in parallel on all cores (numba threads), with the same compiled
-    physics and metrics as ``simulate``; no time series are kept."""
+def simulate_batch(scenarios: Iterable[Scenario]) -> BatchResult:
+    """Run many scenarios in parallel on all cores.
+
+    The physics and metrics are those of ``simulate``, bit for bit.
+
+    Parameters
+    ----------
+    scenarios : iterable of Scenario
+        The cases, in order.
+
+    Returns
+    -------
+    BatchResult
+        Every case's metrics (no time series); the keys in which the scenarios differ are
+        its coordinates (``to_xarray()``, ``to_dataframe()``).
+
+    Raises
+    ------
+    ConfigError
+        If a scenario is inconsistent with its vehicles (as ``simulate`` would).
+    """
+    scenarios = list(scenarios)
     rows = np.stack([pack_scenario(s) for s in scenarios])
-    return simulate_rows(rows)
+    batch = simulate_rows(rows)
+    inputs, constants = batch_inputs(scenarios)
+    return BatchResult(batch.status, batch.summaries, inputs, constants)
 
 
 def simulate_rows(rows: np.ndarray) -> BatchResult:

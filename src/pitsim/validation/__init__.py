@@ -135,21 +135,19 @@ def plot_validation(table: list[dict], out: Path) -> list[Path]:
 def run_validation(out: Path) -> dict:
     """Every shipped case through pitsim; writes results.csv, validation.csv, validation.md,
     validation.png/svg and validation_summary.json into ``out``; returns what it wrote."""
-    import json
-
     from pitsim.reconstruction import solve_case_table
-    from pitsim.studies import write_rows
+    from pitsim.tables import write_atomic, write_json, write_table
 
     out = Path(out)
     rows, errors = solve_case_table(case_table())
     if errors:  # the shipped table is tested: this is a broken installation
         raise RuntimeError("\n".join(errors))
     table = comparison(rows)
-    write_rows(out / "results.csv", rows)
-    write_rows(out / "validation.csv", table)
+    write_table(rows, out / "results.csv")
+    write_table(table, out / "validation.csv")
     text = markdown(table)
-    (out / "validation.md").write_text(text)
+    write_atomic(out / "validation.md", lambda tmp: tmp.write_text(text))
     plot_validation(table, out)
     stats = summary(table)
-    (out / "validation_summary.json").write_text(json.dumps(stats, indent=2) + "\n")
+    write_json(out / "validation_summary.json", stats)
     return {"rows": rows, "comparison": table, "summary": stats, "table": text}

@@ -435,6 +435,40 @@ def drivetrain(
                   f"drivetrain_summary.json into {out}/")
 
 
+@app.command("app")
+def app_command(
+    port: Annotated[int, typer.Option("--port", help="port to listen on")] = 5006,
+    host: Annotated[str, typer.Option(
+        "--host", help="address to listen on; anything but 127.0.0.1 exposes the app, which "
+                       "has no login, to the network")] = "127.0.0.1",
+    no_browser: Annotated[bool, typer.Option(
+        "--no-browser", help="do not open a browser tab")] = False,
+    folder: Annotated[Path | None, typer.Option(
+        "--folder", help="the only folder the app reads: studies to open, vehicle and "
+                         "controller TOML files")] = None,
+) -> None:
+    """Explore a PIT live in the browser: every scenario key as a control, the top view, the
+    time series and the metrics, compare, load/save, studies. Ctrl-C stops the server.
+    Needs the app extra: pip install "pitsim[app]"."""
+    try:
+        from pitsim.app.server import LOCAL, serve
+    except ImportError as exc:
+        _fail(f"pitsim app needs the app extra: pip install \"pitsim[app]\" ({exc.name} is "
+              "missing)")
+    if folder is not None and not folder.is_dir():
+        _fail(f"--folder {folder}: no such folder")
+    if not 0 <= port <= 65535:
+        _fail(f"--port {port}: must be between 0 and 65535")
+    if host not in LOCAL:
+        print(f"warning: --host {host}: the app has no login; anyone who reaches this "
+              "address can use it and read the --folder", file=sys.stderr)
+    try:
+        serve(host, port, folder, open_browser=not no_browser, announce=console.print)
+    except OSError as exc:
+        _fail(f"--host {host} --port {port}: cannot listen ({exc.strerror or exc})")
+    console.print("pitsim app stopped")
+
+
 def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
     try:

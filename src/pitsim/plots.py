@@ -36,6 +36,17 @@ def _outline(track, vehicle, i):
                            vehicle.half_width)
 
 
+def contact_marks(result) -> list[tuple[float, float]]:
+    """Global position [m] of each contact point on the target, at its contact time."""
+    marks = []
+    for c in result.contacts:
+        i = min(int(np.searchsorted(result.time, c.time)), len(result.time) - 1)
+        c1, s1 = np.cos(result.target.heading[i]), np.sin(result.target.heading[i])
+        marks.append((float(result.target.X[i] + c1 * c.target_point_x - s1 * c.target_point_y),
+                      float(result.target.Y[i] + s1 * c.target_point_x + c1 * c.target_point_y)))
+    return marks
+
+
 def _contact_windows(result):
     return [(c.time, c.time + c.duration) for c in result.contacts]
 
@@ -75,11 +86,7 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
             if track is result.target:
                 ax.annotate(f"{t:.1f}s", (track.X[i], track.Y[i]), fontsize=7,
                             color="0.35", ha="center", va="center")
-    for n, c in enumerate(result.contacts):
-        i = int(np.searchsorted(result.time, c.time))
-        c1, s1 = np.cos(result.target.heading[i]), np.sin(result.target.heading[i])
-        X = result.target.X[i] + c1 * c.target_point_x - s1 * c.target_point_y
-        Y = result.target.Y[i] + s1 * c.target_point_x + c1 * c.target_point_y
+    for n, (X, Y) in enumerate(contact_marks(result)):
         ax.plot(X, Y, marker="*", ms=16, color=CONTACT_COLOR, mec="k", zorder=5,
                 label="contact" if n == 0 else None)
         ax.annotate(f"{n + 1}", (X, Y), xytext=(6, 6), textcoords="offset points",

@@ -1,0 +1,657 @@
+"""The page of ``pitsim app`` (Panel on a Bokeh server): controls, live views, compare,
+load/save, studies. One ``Explorer`` per browser session; every callback goes through
+``_guarded`` so that no traceback ever reaches the page."""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import html
+import io
+import logging
+import math
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import panel as pn
+from bokeh.models import ColumnDataSource, DataRange1d
+from bokeh.plotting import figure
+from bokeh.transform import factor_cmap
+
+from pitsim.app.controls import (
+    DEFAULT_GROUP,
+    GROUPS,
+    build_controls,
+    check_files,
+    folder_files,
+    parse_toml_text,
+    scenario_toml,
+    toml_text,
+)
+from pitsim.app.studies import SHOWN, open_study, study_folders
+from pitsim.app.views import (
+    CONTACT_COLUMNS,
+    SERIES,
+    RunView,
+    contact_rows,
+    metric_rows,
+)
+from pitsim.config import ConfigError, load_scenario
+from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR
+from pitsim.simulate import SimulationError, simulate
+from pitsim.units import from_si
+
+log = logging.getLogger("pitsim.app")
+PINNED_COLOR = "#6b6b6b"
+CARS = ["target", "pursuer"]
+FRAME_STEP = 2  # frames per player tick: 0.02 s of the run every 40 ms, half speed
+
+STYLE = """
+.pitsim-error {color: #b00020; font-weight: bold; font-family: monospace; font-size: 14px;
+  white-space: pre-wrap;}
+.pitsim-index {font-size: 20px;}
+.pitsim-index b {font-size: 26px;}
+table.pitsim {border-collapse: collapse; font-size: 13px;}
+table.pitsim th, table.pitsim td {border-bottom: 1px solid #ddd; padding: 2px 8px;
+  text-align: right;}
+table.pitsim td:first-child, table.pitsim th:first-child {text-align: left;}
+"""
+
+
+def _guarded(method):
+    """Run a callback; any failure becomes the page's error line, never a traceback."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except (ConfigError, SimulationError) as exc:
+            self.show_error(str(exc))
+        except Exception as exc:  # noqa: BLE001 - the page must survive any failure
+            log.exception("pitsim app: callback failed")
+            self.show_error(f"internal error ({type(exc).__name__}): {exc}")
+    return wrapper
+
+
+def _table(header, rows, test_id: str) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
+                   for row in rows)
+    return f'<table class="pitsim" data-testid="{test_id}"><tr>{head}</tr>{body}</table>'
+
+
+class Explorer:
+    """One session's page: the scenario as set, the current run (B) and a pinned run (A)."""
+
+    def __init__(self, folder: Path | None = None):
+        self.folder = Path(folder).resolve() if folder else None
+        self.controls = build_controls()
+        self.overrides: dict = {}  # the keys set, as given (the CLI's --set overrides)
+        self.run_overrides: dict = {}  # those of the run shown (the last valid one)
+        self.view: RunView | None = None
+        self.pinned: RunView | None = None
+        self.pinned_overrides: dict = {}
+        self.study = None
+        self._syncing = False
+        self._shown_time: float | None = None
+        # fixed heights: a new text then redraws the pane only, not the page's layout
+        self.error = pn.pane.HTML("", css_classes=["pitsim-error"], sizing_mode="stretch_width",
+                                  height=40,
+                                  stylesheets=[STYLE])
+        self.index = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[STYLE],
+                                  height=40)
+        self.widgets = {key: self._widget(c) for key, c in self.controls.items()}
+        self._build_live()
+        self._build_studies()
+        self.layout = pn.Column(
+            pn.pane.HTML("<h2 style='margin:4px 0'>pitsim: the PIT maneuver, live</h2>"
+                         "Zhou, Lu &amp; Peng's PIT model. Change any key on the left: the "
+                         "maneuver is simulated again at once. Target blue, pursuer red, "
+                         "contacts orange.", sizing_mode="stretch_width"),
+            pn.Tabs(("Live run", self.live), ("Studies", self.studies_tab),
+                    dynamic=False),
+            sizing_mode="stretch_width", stylesheets=[STYLE])
+        self.tabs = self.layout[1]
+        self._ready = False
+        self.rerun()
+        self._ready = True
+
+    # --- controls ------------------------------------------------------------------------
+
+    def _widget(self, c):
+        tip = f"{c.description}" + (f"; allowed: {c.bounds}" if c.bounds else "") + \
+            f"; default {c.default}"
+        common = {"label": c.label, "description": tip, "sizing_mode": "stretch_width",
+                  "css_classes": [f"key-{c.key}"]}
+        if c.kind == "number":
+            lower, upper = c.slider_range()
+            widget = pn.widgets.EditableFloatSlider(
+                start=lower, end=upper, step=c.step(), value=c.default,
+                format="0[.][000000]", label=c.label, sizing_mode="stretch_width",
+                css_classes=[f"key-{c.key}"])
+        elif c.kind == "choice":
+            widget = pn.widgets.Select(options=list(c.choices), value=c.default, **common)
+        elif c.kind == "file":
+            widget = pn.widgets.Select(options=self._file_options(c), value=c.default,
+                                       **common)
+        elif c.kind == "flag":
+            widget = pn.widgets.Checkbox(value=c.default, label=c.label,
+                                         css_classes=[f"key-{c.key}"])
+        elif c.kind == "integer":
+            widget = pn.widgets.IntInput(value=c.default, **common)
+        else:
+            widget = pn.widgets.TextInput(value=c.default, **common)
+        widget.param.watch(functools.partial(self._changed, c.key), "value")
+        for part in (widget, getattr(widget, "_slider", None),
+                     getattr(widget, "_value_edit", None)):
+            if part is not None:
+                part._debounce = 0  # Panel waits 50 ms for more events; a run takes 20 ms
+        return widget
+
+    def _file_options(self, c) -> dict:
+        options = {name: name for name in c.choices}
+        options.update(folder_files(self.folder))
+        return options
+
+    @_guarded
+    def _changed(self, key, event):
+        if self._syncing:
+            return
+        c = self.controls[key]
+        value = event.new
+        if c.kind == "toml":
+            value = parse_toml_text(key, value) if value.strip() else None
+            same = event.new == c.default
+        else:
+            same = value == c.default
+        if same or value is None:
+            self.overrides.pop(key, None)
+        else:
+            self.overrides[key] = value
+        self.rerun()
+
+    def _sync_widgets(self, scenario):
+        """Show a scenario in the controls without re-running for each of them."""
+        self._syncing = True
+        try:
+            for key, c in self.controls.items():
+                widget = self.widgets[key]
+                value = getattr(scenario, key)
+                if c.kind == "number":
+                    from pitsim.config import Scenario, _unit_of
+
+                    unit = _unit_of(Scenario.model_fields[key])
+                    value = float(f"{from_si(value, unit.input, unit.si):.12g}")
+                    if value > widget.end:
+                        widget.end = value
+                    if value < widget.start:
+                        widget.start = value
+                elif c.kind == "file":
+                    widget.options = {**self._file_options(c), **(
+                        {} if value in widget.options.values() else {value: value})}
+                elif c.kind == "toml":
+                    value = toml_text(self.overrides[key]) if key in self.overrides \
+                        else c.default
+                widget.value = value
+        finally:
+            self._syncing = False
+
+    def set_overrides(self, overrides: dict, where: str | None = None) -> None:
+        """Replace the scenario by these overrides (a loaded file, a study's case)."""
+        overrides = check_files(overrides, self.controls, self.folder)
+        scenario = load_scenario(None, overrides) if where is None else None
+        if where is not None:
+            scenario = self._load_file_text(where, overrides)
+        self.overrides = dict(overrides)
+        self._sync_widgets(scenario)
+        self.rerun()
+
+    def _load_file_text(self, name: str, data: dict):
+        """Validate a loaded scenario file the way ``pitsim run FILE`` does."""
+        import tomli_w
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / Path(name).name
+            path.write_text(tomli_w.dumps(data))
+            try:
+                return load_scenario(path)
+            except ConfigError as exc:
+                raise ConfigError(str(exc).replace(str(path), Path(name).name)) from None
+
+    # --- running -------------------------------------------------------------------------
+
+    def show_error(self, message: str) -> None:
+        self.error.object = "".join(f"<div data-testid='error'>error: {html.escape(line)}"
+                                    "</div>" for line in message.splitlines())
+        if message:
+            self.index.object = self._index_html(stale=True)
+
+    @_guarded
+    def rerun(self) -> None:
+        """Validate the overrides as the CLI does, simulate, and redraw."""
+        scenario = load_scenario(None, check_files(self.overrides, self.controls, self.folder))
+        result = simulate(scenario)
+        with self._batched():
+            self.view = RunView.of(result)
+            self.run_overrides = dict(self.overrides)
+            self.show_error("")
+            self._draw()
+
+    @contextlib.contextmanager
+    def _batched(self):
+        """Send the changes of a redraw to the browser as one message, not one per property
+        (Bokeh's document hold; Panel's own hold lost the first update of a session)."""
+        doc = pn.state.curdoc if self._ready else None
+        if doc is None or doc.callbacks.hold_value is not None:
+            yield
+            return
+        doc.hold("combine")
+        try:
+            yield
+        finally:
+            doc.unhold()
+
+    def _index_html(self, stale: bool = False) -> str:
+        if self.view is None:
+            return ""
+        m = self.view.result.metrics
+        text = (f"<span data-testid='index'><b>{math.degrees(m.yaw_rate_index_rad_s):.2f}</b>"
+                f"</span> deg/s yaw-rate index &nbsp; | &nbsp; heading change "
+                f"{math.degrees(m.heading_change_rad):.0f} deg &nbsp; | &nbsp; "
+                f"{'SPUN OUT' if m.spin_out else 'no spin-out'}")
+        if self.pinned is not None:
+            a = self.pinned.result.metrics
+            text += (f" &nbsp; (A: <span data-testid='index-a'>"
+                     f"{math.degrees(a.yaw_rate_index_rad_s):.2f}</span> deg/s)")
+        if stale:
+            text = ("<span style='color:#888'>last valid run: " + text + "</span>")
+        return f"<div class='pitsim-index'>{text}</div>"
+
+    # --- the live views ------------------------------------------------------------------
+
+    def _build_live(self):
+        self.src = {run: {name: ColumnDataSource(data=empty) for name, empty in (
+            ("ghost", {"xs": [], "ys": [], "car": []}),
+            ("now", {"xs": [], "ys": [], "fx": [], "fy": [], "car": []}),
+            ("paths", {"tx": [], "ty": [], "px": [], "py": []}),
+            ("contacts", {"x": [], "y": [], "n": [], "t": []}),
+            ("series", {"t": [], **{name: [] for name, _, _ in SERIES}}),
+            ("windows", {"left": [], "right": []}))} for run in ("B", "A")}
+        colors = factor_cmap("car", [TARGET_COLOR, PURSUER_COLOR], CARS)
+        top = figure(height=400, sizing_mode="stretch_width", match_aspect=True,
+                     x_axis_label="X along the road [m]", y_axis_label="Y, to the left [m]",
+                     tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None,
+                     title="Top view: outlines every 0.25 s, CG paths, contact points")
+        b, a = self.src["B"], self.src["A"]
+        top.patches("xs", "ys", source=b["ghost"], fill_alpha=0, line_color=colors,
+                    line_alpha=0.3)
+        top.line("tx", "ty", source=a["paths"], color=PINNED_COLOR, line_dash="dotted",
+                 line_width=2)
+        top.line("px", "py", source=a["paths"], color=PINNED_COLOR, line_dash="dotted",
+                 line_width=2)
+        top.patches("xs", "ys", source=a["now"], fill_alpha=0.12, fill_color=PINNED_COLOR,
+                    line_color=PINNED_COLOR, line_dash="dashed", line_width=2)
+        top.line("tx", "ty", source=b["paths"], color=TARGET_COLOR, line_dash="dashed",
+                 legend_label="target CG path")
+        top.line("px", "py", source=b["paths"], color=PURSUER_COLOR, line_dash="dashed",
+                 legend_label="pursuer CG path")
+        top.patches("xs", "ys", source=b["now"], fill_color=colors, fill_alpha=0.4,
+                    line_color=colors, line_width=1.5)
+        top.multi_line("fx", "fy", source=b["now"], line_color=colors, line_width=5,
+                       legend_label="front bumper")
+        top.scatter("x", "y", source=b["contacts"], marker="star", size=18,
+                    fill_color=CONTACT_COLOR, line_color="black", legend_label="contact")
+        top.text("x", "y", text="n", source=b["contacts"], x_offset=8, y_offset=-6,
+                 text_font_size="11px", text_font_style="bold")
+        top.legend.location = "top_left"
+        top.legend.label_text_font_size = "11px"
+        top.legend.background_fill_alpha = 0.7
+        self.top = top
+        self.cursor = ColumnDataSource({"t": [0.0]})  # the time shown, in every panel
+        panels = []
+        x_range = None
+        for name, label, _ in SERIES:
+            fig = figure(height=190, sizing_mode="stretch_width", x_axis_label="time [s]",
+                         title=label, tools="pan,box_zoom,reset,save", toolbar_location=None,
+                         **({"x_range": x_range} if x_range is not None else {}))
+            x_range = fig.x_range
+            fig.title.text_font_size = "12px"
+            fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["windows"],
+                     fill_color=CONTACT_COLOR, fill_alpha=0.25, line_alpha=0)
+            lines = [fig.line("t", name, source=a["series"], color=PINNED_COLOR,
+                              line_dash="dashed", line_width=1.5),
+                     fig.line("t", name, source=b["series"], color=TARGET_COLOR, line_width=2)]
+            fig.y_range = DataRange1d(renderers=lines)  # the shading does not stretch it
+            fig.vspan(x="t", source=self.cursor, line_color="black", line_width=1)
+            panels.append(fig)
+        self.player = pn.widgets.Player(label="time", start=0, end=1, value=0, step=FRAME_STEP,
+                                        interval=40, loop_policy="once",
+                                        show_loop_controls=False, sizing_mode="stretch_width")
+        self.player.param.watch(self._frame, "value")
+        self.clock = pn.pane.HTML("", width=330, height=40)
+        self.metrics = pn.pane.HTML("", stylesheets=[STYLE], height=330, width=620)
+        self.contact_list = pn.pane.HTML("", stylesheets=[STYLE], height=180,
+                                         sizing_mode="stretch_width",
+                                         styles={"overflow-y": "auto"})
+        self.compare_text = pn.pane.HTML("", sizing_mode="stretch_width", height=24)
+        self.pin_button = pn.widgets.Button(label="Pin as A", color="primary")
+        self.unpin_button = pn.widgets.Button(label="Clear A")
+        self.pin_button.on_click(self._pin)
+        self.unpin_button.on_click(self._unpin)
+        self.reset_button = pn.widgets.Button(label="Reset to the paper's nominal case")
+        self.reset_button.on_click(self._reset)
+        self.upload = pn.widgets.FileInput(accept=".toml", multiple=False)
+        self.upload.param.watch(self._uploaded, "value")
+        downloads = pn.Column(
+            pn.widgets.FileDownload(callback=self._scenario_file, filename="scenario.toml",
+                                    label="Save scenario TOML", color="success",
+                                    sizing_mode="stretch_width"),
+            pn.widgets.FileDownload(callback=self._summary_file, filename="summary.json",
+                                    label="Download summary.json", sizing_mode="stretch_width"),
+            pn.widgets.FileDownload(callback=self._timeseries_file, filename="timeseries.csv",
+                                    label="Download timeseries.csv",
+                                    sizing_mode="stretch_width"))
+        self.downloads = downloads
+        groups = {}
+        for key, c in self.controls.items():
+            groups.setdefault(c.group, []).append(self.widgets[key])
+        order = [g for g in (*GROUPS, DEFAULT_GROUP) if g in groups]
+        self.accordion = pn.Accordion(*[(g, pn.Column(*groups[g], sizing_mode="stretch_width"))
+                                        for g in order], active=[0], toggle=False,
+                                      sizing_mode="stretch_width")
+        sidebar = pn.Column(
+            pn.pane.HTML("<b>Scenario</b> (a bare number is in the unit shown; hover the "
+                         "&#9432; for the range)"),
+            self.accordion, self.reset_button,
+            pn.pane.HTML("<b>Load a scenario TOML</b>"), self.upload, downloads,
+            pn.pane.HTML("<b>Compare</b>: pin this run as A, then change B"),
+            pn.Row(self.pin_button, self.unpin_button), width=340)
+        main = pn.Column(
+            self.error, self.index, self.compare_text, top,
+            pn.Row(self.player, self.clock, sizing_mode="stretch_width"),
+            pn.GridBox(*panels, ncols=2, sizing_mode="stretch_width"),
+            pn.pane.HTML("<b>Metrics</b> (summary.json)"), self.metrics,
+            pn.pane.HTML("<b>Contacts</b> (summary.json: impulses on the target)"),
+            self.contact_list,
+            sizing_mode="stretch_width")
+        self.live = pn.Row(sidebar, main, sizing_mode="stretch_width")
+
+    def _draw(self):
+        v = self.view
+        t_old = self._shown_time
+        for name, data in (("ghost", v.ghosts()), ("paths", v.paths()),
+                           ("contacts", v.contacts()), ("series", v.series()),
+                           ("windows", v.contact_windows())):
+            self.src["B"][name].data = data
+        frames = len(v.index)
+        frame = v.frame_at(t_old) if t_old is not None else frames - 1
+        with self.player.param.update(end=frames - 1):
+            pass
+        if self.player.value != frame:
+            self.player.value = frame  # draws the frame
+        else:
+            self._show_frame(frame)
+        self.index.object = self._index_html()
+        self._tables()
+
+    def _tables(self):
+        m = self.view.result.metrics
+        a = self.pinned.result.metrics if self.pinned else None
+        rows = metric_rows(m, a)
+        if a is None:
+            header = ("metric", "value", "unit")
+            rows = [(r[0], r[1], r[4]) for r in rows]
+        else:
+            header = ("metric", "B (current)", "A (pinned)", "B - A", "unit")
+        self.metrics.object = _table(header, rows, "metrics")
+        self.contact_list.object = _table(CONTACT_COLUMNS, contact_rows(self.view.result),
+                                          "contacts")
+        if self.pinned is not None:
+            now = self.run_overrides
+            changed = sorted(set(now) | set(self.pinned_overrides))
+            diff = [f"{k}: A {self.pinned_overrides.get(k, 'default')} &rarr; B "
+                    f"{now.get(k, 'default')}" for k in changed
+                    if self.pinned_overrides.get(k) != now.get(k)]
+            self.compare_text.object = ("<b>Comparing</b> B (colours, solid) with A (grey, "
+                                        "dashed): " + ("; ".join(diff) or "same scenario"))
+        else:
+            self.compare_text.object = ""
+
+    @_guarded
+    def _frame(self, event):
+        self._show_frame(int(event.new))
+
+    def _show_frame(self, frame: int):
+        v = self.view
+        frame = int(np.clip(frame, 0, len(v.index) - 1))
+        t = float(v.time[frame])
+        self._shown_time = t
+        self.src["B"]["now"].data = v.outlines(frame)
+        if self.pinned is not None:
+            self.src["A"]["now"].data = self.pinned.outlines(self.pinned.frame_at(t))
+        self.cursor.data = {"t": [t]}
+        r = v.result
+        i = int(v.index[frame])
+        self.clock.object = (f"<span style='font-family:monospace'>t = {t:5.2f} s &nbsp; "
+                             f"yaw rate {math.degrees(r.target.yaw_rate[i]):7.1f} deg/s "
+                             f"&nbsp; force {r.contact_force[i] / 1e3:5.1f} kN</span>")
+
+    # --- compare -------------------------------------------------------------------------
+
+    @_guarded
+    def _pin(self, _event=None):
+        if self.view is None:
+            return
+        self.pinned = self.view
+        self.pinned_overrides = dict(self.run_overrides)
+        for name, data in (("paths", self.pinned.paths()), ("series", self.pinned.series())):
+            self.src["A"][name].data = data
+        self._draw()
+
+    @_guarded
+    def _unpin(self, _event=None):
+        self.pinned = None
+        self.pinned_overrides = {}
+        for source in self.src["A"].values():
+            source.data = {k: [] for k in source.data}
+        self._draw()
+
+    @_guarded
+    def _reset(self, _event=None):
+        self.set_overrides({})
+
+    # --- in and out ----------------------------------------------------------------------
+
+    @_guarded
+    def _uploaded(self, event):
+        if not event.new:
+            return
+        self.load_toml(event.new, self.upload.filename or "scenario.toml")
+
+    @_guarded
+    def load_toml(self, content: bytes, name: str) -> None:
+        """Load a scenario file's content as ``pitsim run FILE`` would read it."""
+        try:
+            data = tomllib.loads(content.decode())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{name}: not a valid TOML file ({exc})") from None
+        self.set_overrides(data, where=name)
+
+    def scenario_text(self) -> str:
+        """The scenario of the run shown, as a TOML file that ``pitsim run`` reproduces."""
+        return scenario_toml(self.run_overrides, note=self._index_note())
+
+    def _index_note(self) -> str:
+        if self.view is None:
+            return ""
+        m = self.view.result.metrics
+        return (f"yaw-rate index {math.degrees(m.yaw_rate_index_rad_s):.2f} deg/s, heading "
+                f"change {math.degrees(m.heading_change_rad):.1f} deg")
+
+    def _scenario_file(self):
+        return io.StringIO(self.scenario_text())
+
+    def _summary_file(self):
+        return io.BytesIO(self._written("summary.json"))
+
+    def _timeseries_file(self):
+        return io.BytesIO(self._written("timeseries.csv"))
+
+    def _written(self, name: str) -> bytes:
+        """The file exactly as ``pitsim run`` writes it, through its own writers."""
+        from pitsim.cli import _write_csv, _write_json
+
+        result = self.view.result
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / name
+            if name == "summary.json":
+                _write_json(path, result.summary())
+            else:
+                _write_csv(path, result.timeseries())
+            return path.read_bytes()
+
+    # --- studies -------------------------------------------------------------------------
+
+    def _build_studies(self):
+        found = study_folders(self.folder)
+        options = {str(p.relative_to(self.folder)) if p != self.folder else ".": str(p)
+                   for p in found}
+        self.study_select = pn.widgets.Select(label="study folder", options=options, width=360)
+        self.study_open = pn.widgets.Button(label="Open", color="primary", width=90)
+        self.study_open.on_click(self._open_study)
+        self.study_info = pn.pane.HTML(
+            "" if self.folder else "Start the app with <code>pitsim app --folder DIR</code> "
+            "to open the grid and Monte Carlo studies inside DIR.", sizing_mode="stretch_width")
+        if self.folder and not found:
+            self.study_info.object = (f"No finished study (a folder with results.zarr) in "
+                                      f"{html.escape(str(self.folder))}.")
+        self.risk_x = pn.widgets.Select(label="risk map x", width=220)
+        self.risk_y = pn.widgets.Select(label="risk map y", width=220)
+        for w in (self.risk_x, self.risk_y):
+            w.param.watch(self._risk_changed, "value")
+        self.risk_pane = pn.pane.Bokeh(None, sizing_mode="stretch_width")
+        self.hist_pane = pn.Row(sizing_mode="stretch_width")
+        self.case_table = pn.widgets.Tabulator(None, disabled=True, selectable=1,
+                                               pagination="remote", page_size=15,
+                                               show_index=False, sizing_mode="stretch_width")
+        self.case_table.on_click(self._case_clicked)
+        self.studies_tab = pn.Column(
+            pn.Row(self.study_select, self.study_open), self.study_info,
+            pn.Row(self.risk_x, self.risk_y), self.risk_pane, self.hist_pane,
+            pn.pane.HTML("<b>Cases</b>: click a row to load it into the live run"),
+            self.case_table, sizing_mode="stretch_width")
+
+    @_guarded
+    def _open_study(self, _event=None):
+        if not self.study_select.value:
+            raise ConfigError("no study folder selected")
+        self.open_study(Path(self.study_select.value))
+
+    def open_study(self, path: Path) -> None:
+        import pandas as pd
+
+        path = Path(path).resolve()
+        if self.folder is None or not path.is_relative_to(self.folder):
+            raise ConfigError(f"{path}: studies open only inside --folder")
+        study = open_study(path)
+        self.study = study
+        columns = {"case": np.arange(study.n)}
+        for key in study.keys:
+            c = self.controls.get(key)
+            columns[c.label if c else key] = study.inputs[key]
+        for name, label, factor in SHOWN:
+            columns[label] = study.metrics[name] * factor
+        spin = study.metrics["spin_out"]
+        columns["spun out"] = np.where(np.isnan(spin), "", np.where(spin > 0, "yes", "no"))
+        columns["error"] = study.error
+        self.case_table.value = pd.DataFrame(columns)
+        text = f"<b>{study.kind}</b> study of {study.n} cases over {', '.join(study.keys)}"
+        if study.base:
+            text += f"; fixed: {html.escape(str(study.base))}"
+        ok = ~np.isnan(spin)
+        text += f"; {int(ok.sum())} with a result, P(spin-out) = {np.mean(spin[ok]):.3f}" \
+            if ok.any() else ""
+        stats = study.statistics
+        if stats:
+            p = stats["p_spin_out"]
+            text += f" (95 % CI {p['ci95'][0]:.3f}-{p['ci95'][1]:.3f}, statistics.json)"
+        self.study_info.object = text
+        numeric = [k for k in study.keys if study.inputs[k].dtype.kind in "fi"] or study.keys
+        self._syncing = True
+        self.risk_x.options = study.keys
+        self.risk_y.options = study.keys
+        self.risk_x.value = numeric[0]
+        self.risk_y.value = numeric[1] if len(numeric) > 1 else numeric[0]
+        self._syncing = False
+        self._risk_map()
+        self._histograms()
+
+    @_guarded
+    def _risk_changed(self, _event):
+        if not self._syncing and self.study is not None:
+            self._risk_map()
+
+    def _label(self, key):
+        c = self.controls.get(key)
+        return c.label if c else key
+
+    def _risk_map(self):
+        study = self.study
+        kx, ky = self.risk_x.value, self.risk_y.value
+        fig = figure(height=330, width=560, title="Risk map: share of cases that spin out",
+                     x_axis_label=self._label(kx), y_axis_label=self._label(ky),
+                     tools="hover,save", tooltips=[("P(spin-out)", "@p{0.00}")])
+        if kx == ky:
+            fig.y_range.start = 0
+            fig.y_range.end = 1
+            fig.yaxis.axis_label = "P(spin-out)"
+            xv, _, p = study.spin_out_probability(kx, kx)
+            p = np.diagonal(p) if study.kind == "grid" else np.nanmean(p, axis=1)
+            x = xv if study.kind == "grid" else 0.5 * (xv[1:] + xv[:-1])
+            fig.vbar(x=x, top=p, width=0.8 * (np.min(np.diff(x)) if len(x) > 1 else 1.0),
+                     color="#8c2d04")
+        else:
+            xv, yv, p = study.spin_out_probability(kx, ky)
+            if study.kind == "grid":
+                dx = np.min(np.diff(xv)) if len(xv) > 1 else 1.0
+                dy = np.min(np.diff(yv)) if len(yv) > 1 else 1.0
+                gx, gy = np.meshgrid(xv, yv, indexing="ij")
+                x, y, w, h = gx.ravel(), gy.ravel(), dx, dy
+            else:
+                cx, cy = 0.5 * (xv[1:] + xv[:-1]), 0.5 * (yv[1:] + yv[:-1])
+                gx, gy = np.meshgrid(cx, cy, indexing="ij")
+                x, y, w, h = gx.ravel(), gy.ravel(), xv[1] - xv[0], yv[1] - yv[0]
+            from bokeh.models import ColorBar, LinearColorMapper
+            from bokeh.palettes import Magma256
+
+            mapper = LinearColorMapper(palette=list(reversed(Magma256)), low=0, high=1,
+                                       nan_color="#eeeeee")
+            source = ColumnDataSource({"x": x, "y": y, "p": p.ravel()})
+            fig.rect("x", "y", width=w, height=h, source=source,
+                     fill_color={"field": "p", "transform": mapper}, line_color="white")
+            fig.add_layout(ColorBar(color_mapper=mapper, title="P(spin-out)"), "right")
+        self.risk_pane.object = fig
+
+    def _histograms(self):
+        figs = []
+        for name, label, factor in SHOWN:
+            values = self.study.metrics[name] * factor
+            values = values[~np.isnan(values)]
+            fig = figure(height=220, width=300, x_axis_label=label, y_axis_label="cases",
+                         toolbar_location=None)
+            if len(values):
+                counts, edges = np.histogram(values, bins=min(40, max(5, len(values) // 5)))
+                fig.quad(left=edges[:-1], right=edges[1:], bottom=0, top=counts,
+                         fill_color="#4c72b0", line_color="white")
+            figs.append(fig)
+        self.hist_pane.objects = figs
+
+    @_guarded
+    def _case_clicked(self, event):
+        self.load_case(int(self.case_table.value["case"].iloc[event.row]))
+
+    def load_case(self, case: int) -> None:
+        """Load case ``case`` of the open study into the live run."""
+        self.set_overrides(self.study.case_overrides(case))
+        self.tabs.active = 0

@@ -1,0 +1,67 @@
+"""Serving the page: a local Bokeh server (through Panel), bound to 127.0.0.1 by default."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+DEFAULT_PORT = 5006
+LOCAL = ("127.0.0.1", "localhost", "::1")
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the core before the first page asks for a run."""
+    from pitsim.simulate import simulate
+
+    simulate()
+
+
+def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None,
+                open_browser: bool = False, on_page=None):
+    """A started (not yet running) server of the app; each browser session gets its own
+    Explorer. ``on_page(explorer)`` is called for every new page (tests use it)."""
+    import panel as pn
+
+    from pitsim.app.page import Explorer
+
+    pn.extension("tabulator", notifications=False, console_output="disable",
+                 design="native")
+
+    def page():
+        explorer = Explorer(folder)
+        if on_page is not None:
+            on_page(explorer)
+        return explorer.layout
+
+    origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost")]
+    if host not in LOCAL:
+        origins = ["*"]
+    return pn.serve({"/": page}, port=port, address=host, show=open_browser, start=False,
+                    title="pitsim: PIT explorer", websocket_origin=origins, threaded=False,
+                    print_url=False)
+
+
+def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None,
+          open_browser: bool = True, announce=print) -> None:
+    """Run the app until Ctrl-C (which stops the server cleanly and returns)."""
+    import signal
+
+    for name in ("bokeh", "tornado"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    warm_up()
+    server = make_server(host, port, folder, open_browser=False)
+    server.start()
+    url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{server.port}/"
+    announce(f"pitsim app: {url} (Ctrl-C stops it)")
+    if open_browser:
+        server.io_loop.add_callback(server.show, "/")
+
+    def stop(*_):
+        server.io_loop.asyncio_loop.call_soon_threadsafe(server.io_loop.stop)
+
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        server.io_loop.start()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        server.stop()

@@ -1,0 +1,313 @@
+"""pitsim app without a browser: the controls are the CLI's keys, the page runs what
+``pitsim run`` runs, saved files reproduce the run, the views keep the physics, studies
+load their cases exactly. (The browser tests are in test_app_browser.py.)"""
+
+import html
+import json
+import math
+import re
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+from pydantic import Field
+
+pytest.importorskip("panel", reason="the app extra is not installed: pip install -e '.[app]'")
+
+from pitsim import Scenario, load_scenario, simulate  # noqa: E402
+from pitsim.app.controls import (  # noqa: E402
+    DEFAULT_GROUP,
+    build_controls,
+    check_files,
+    group_of,
+)
+from pitsim.app.page import Explorer  # noqa: E402
+from pitsim.config import ConfigError, _bounds_text, quantity, scenario_help  # noqa: E402
+
+
+def shown_error(page) -> str:
+    """The page's error line as a person reads it."""
+    return html.unescape(re.sub(r"<[^>]+>", "", page.error.object))
+
+
+def pitsim(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "pitsim", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def cli_help_keys():
+    proc = pitsim("run", "--help")
+    assert proc.returncode == 0, proc.stderr
+    return set(re.findall(r"^\s{2}(\w+)(?: \[[^\]]*\])? = ", proc.stdout, flags=re.M))
+
+
+def test_the_page_has_a_control_for_every_cli_key_and_no_other(cli_help_keys):
+    page = Explorer()
+    assert cli_help_keys == set(Scenario.model_fields)  # the parse of --help is complete
+    assert set(page.widgets) == cli_help_keys
+    grouped = {w.label for g in page.accordion.objects for w in g.objects}
+    assert grouped == {c.label for c in page.controls.values()}  # every control is shown
+
+
+def test_controls_carry_the_models_unit_range_and_default():
+    help_rows = {row[0]: row for row in scenario_help()}
+    for key, c in build_controls().items():
+        field = Scenario.model_fields[key]
+        assert group_of(key) != DEFAULT_GROUP, f"{key}: add it to a group (GROUP_RULES)"
+        if c.kind == "number":
+            assert c.unit == help_rows[key][1]
+            assert c.default == pytest.approx(float(help_rows[key][2]), rel=1e-12)
+            assert c.bounds == _bounds_text(field)
+            assert c.lower < c.default <= c.upper or c.lower <= c.default <= c.upper
+        elif c.kind == "choice":
+            assert c.default == field.default and c.default in c.choices
+    steering = build_controls()["steering_rate"]
+    assert (steering.unit, steering.default, steering.upper) == ("deg/s", 260.0, 2000.0)
+
+
+def test_a_new_key_gets_a_control_without_a_second_list():
+    class Extended(Scenario):
+        pursuer_speed: quantity("m/s") = Field(17.88, gt=0, le=70, description="pursuer")
+        input_table: list[list[float]] = Field([[0.0, 0.0]], description="a table")
+        brand_new: quantity("m") = Field(1.0, ge=0, le=3, description="unknown to groups")
+
+    controls = build_controls(Extended)
+    assert set(controls) == set(Extended.model_fields)
+    assert controls["pursuer_speed"].group == "maneuver"
+    assert controls["pursuer_speed"].unit == "m/s"
+    assert controls["input_table"].kind == "toml"
+    assert controls["input_table"].default == "[[0.0, 0.0]]"
+    assert controls["brand_new"].group == DEFAULT_GROUP
+    assert controls["brand_new"].bounds == "between 0 m and 3 m"
+
+
+@pytest.fixture(scope="module")
+def page():
+    return Explorer()
+
+
+def set_control(page, key, value):
+    page.widgets[key].value = value
+
+
+def test_a_changed_control_shows_the_index_of_pitsim_run(page, tmp_path):
+    set_control(page, "lateral_clearance", 0.6)
+    proc = pitsim("run", "--set", "lateral_clearance=0.6", "--out", tmp_path, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    shown = page.view.result.metrics.as_dict()
+    assert shown == summary["metrics"]  # identical numbers, not close ones
+    # a closer start hits sooner and softer: the paper's trend of Fig. 6
+    nominal = simulate().metrics
+    assert shown["first_contact_time_s"] < nominal.first_contact_time_s
+    assert abs(shown["yaw_rate_index_rad_s"]) < abs(nominal.yaw_rate_index_rad_s)
+    set_control(page, "lateral_clearance", 0.8)
+    assert page.overrides == {}  # back at the default: nothing set
+
+
+def test_a_bad_value_shows_the_cli_error_line(page):
+    before = page.view
+    set_control(page, "restitution", 1.5)
+    proc = pitsim("run", "--set", "restitution=1.5", "--quiet")
+    assert proc.returncode == 2
+    assert shown_error(page) == proc.stderr.strip()
+    assert page.view is before  # the last valid run stays on the page
+    set_control(page, "restitution", 0.45)
+    assert page.error.object == ""
+
+
+def test_an_impossible_combination_shows_the_cli_error_line(page):
+    set_control(page, "target_impact_offset", 2.0)  # behind the target's rear bumper
+    proc = pitsim("run", "--set", "target_impact_offset=2.0", "--quiet")
+    assert proc.returncode == 2
+    assert shown_error(page) == proc.stderr.strip()
+    set_control(page, "target_impact_offset", 0.9)
+
+
+def test_the_saved_toml_reproduces_the_run_through_pitsim_run(tmp_path):
+    page = Explorer()
+    page.load_toml(b'speed = "50 mph"\nsteering_rate = 300\n', "mine.toml")
+    set_control(page, "lateral_clearance", 1.1)
+    set_control(page, "pursuer_steering_after_contact", "hold")
+    set_control(page, "road_friction", 0.7)
+    path = tmp_path / "saved.toml"
+    path.write_text(page.scenario_text())
+    assert load_scenario(path) == page.view.result.scenario  # every SI value bit-identical
+    out = tmp_path / "out"
+    proc = pitsim("run", path, "--out", out, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    # the downloads are pitsim run's files, byte for byte
+    assert page._written("summary.json") == (out / "summary.json").read_bytes()
+    assert page._written("timeseries.csv") == (out / "timeseries.csv").read_bytes()
+
+
+def test_a_loaded_file_with_a_typo_names_the_file_and_the_key():
+    page = Explorer()
+    page.load_toml(b"speeed = 20\n", "typo.toml")
+    assert shown_error(page) == \
+        "error: scenario typo.toml: unknown key 'speeed': did you mean 'speed'?"
+    page.load_toml(b"speed = [", "broken.toml")
+    assert shown_error(page).startswith("error: broken.toml: not a valid TOML file")
+
+
+def test_files_outside_the_folder_are_refused(tmp_path):
+    controls = build_controls()
+    with pytest.raises(ConfigError, match="target_vehicle = '/etc/passwd': must be one of"):
+        check_files({"target_vehicle": "/etc/passwd"}, controls, tmp_path)
+    (tmp_path / "heavy.toml").write_text("")
+    resolved = check_files({"target_vehicle": "heavy.toml", "pursuer_vehicle": "suv"},
+                           controls, tmp_path)
+    assert resolved == {"target_vehicle": str(tmp_path / "heavy.toml"),
+                        "pursuer_vehicle": "suv"}
+    page = Explorer(tmp_path)
+    with pytest.raises(ConfigError, match="only inside --folder"):
+        page.open_study(tmp_path.parent)
+
+
+def test_the_top_view_keeps_the_cars_rigid_and_the_contacts_on_the_target(page):
+    view = page.view
+    r = view.result
+    for frame in (0, len(view.index) // 2, len(view.index) - 1):
+        data = view.outlines(frame)
+        for xs, ys, vehicle in zip(data["xs"], data["ys"],
+                                   (r.target_vehicle, r.pursuer_vehicle), strict=True):
+            area = 0.5 * abs(np.dot(xs, np.roll(ys, 1)) - np.dot(ys, np.roll(xs, 1)))
+            length = vehicle.a + vehicle.b + vehicle.front_overhang + vehicle.rear_overhang
+            assert area == pytest.approx(length * 2 * vehicle.half_width, abs=1e-9)  # [m^2]
+    first = view.contacts()
+    c = r.contacts[0]
+    i = int(np.searchsorted(r.time, c.time))
+    # the first contact is on the target's right side, target_impact_offset behind its axle
+    heading = r.target.heading[i]
+    dx, dy = first["x"][0] - r.target.X[i], first["y"][0] - r.target.Y[i]
+    along = dx * math.cos(heading) + dy * math.sin(heading)
+    across = -dx * math.sin(heading) + dy * math.cos(heading)
+    assert along == pytest.approx(-(r.target_vehicle.b + r.scenario.target_impact_offset),
+                                  abs=0.01)  # [m]
+    assert across == pytest.approx(-r.target_vehicle.half_width, abs=0.01)  # [m]
+
+
+def test_the_time_series_are_the_runs_in_display_units(page):
+    view = page.view
+    series = view.series()
+    r = view.result
+    before = series["t"] < r.metrics.first_contact_time_s
+    # before the contact the target drives straight: no yaw, no sideslip, no load transfer
+    for name in ("yaw_rate", "lateral_velocity", "sideslip", "load_transfer", "contact_force"):
+        assert np.abs(series[name][before]).max() < 1e-9
+    after = ~before
+    vx, vy = r.target.vx[view.index][after], r.target.vy[view.index][after]
+    assert np.allclose(series["sideslip"][after], np.degrees(np.arctan2(vy, vx)))
+    assert series["j"].max() == pytest.approx(r.metrics.peak_j_m_s, rel=0.02)  # sampled
+
+
+def test_pinning_a_and_changing_b_shows_both():
+    page = Explorer()
+    page._pin()
+    set_control(page, "lateral_clearance", 1.2)
+    a, b = page.pinned.result.metrics, page.view.result.metrics
+    assert a == simulate().metrics
+    assert b == simulate(Scenario(lateral_clearance=1.2)).metrics
+    assert len(page.src["A"]["paths"].data["tx"]) > 100
+    assert len(page.src["A"]["now"].data["xs"]) == 2
+    # a later start from further out: the pursuer reaches the target later (Eq. 2)
+    assert b.first_contact_time_s > a.first_contact_time_s
+    table = page.metrics.object
+    assert "A (pinned)" in table and "B - A" in table
+    assert f"{math.degrees(b.yaw_rate_index_rad_s) - math.degrees(a.yaw_rate_index_rad_s):.2f}" \
+        in table
+    assert "lateral_clearance: A default &rarr; B 1.2" in page.compare_text.object
+
+
+@pytest.fixture(scope="module")
+def study_folder(tmp_path_factory):
+    from pitsim.studies.grid import Axis, run_grid
+    from pitsim.studies.montecarlo import Sample, _spec, draw_samples, open_store, run_chunk
+
+    folder = tmp_path_factory.mktemp("studies")
+    run_grid([Axis.parse("lateral_clearance=0.4,0.8,1.2"),
+              Axis.parse("steering_rate=180,260deg/s")], {"speed": "45 mph"},
+             folder / "grid", progress=False)
+    samples = [Sample.parse("restitution=uniform(0.2,0.6)"),
+               Sample.parse("road_friction=uniform(0.6,1.0)")]
+    base = {"duration_after_contact": 2.5}
+    store = folder / "mc" / "results.zarr"
+    open_store(store, _spec(samples, base, 8, 3, 8),
+               lambda: (draw_samples(samples, 8, 3), {}), 8, resume=False)
+    run_chunk(str(store), 0, 8, base)  # the dask task's work, in this process
+    return folder
+
+
+def test_studies_are_found_and_their_cases_load_exactly(study_folder):
+    from pitsim.app.studies import open_study, study_folders
+
+    assert study_folders(study_folder) == [study_folder / "grid", study_folder / "mc"]
+    page = Explorer(study_folder)
+    for name, n in (("grid", 6), ("mc", 8)):
+        page.open_study(study_folder / name)
+        assert len(page.case_table.value) == n
+        study = open_study(study_folder / name)
+        for case in (0, n - 1):
+            page.load_case(case)
+            assert page.error.object == ""
+            shown = page.view.result.metrics.as_dict()
+            stored = {k: study.metrics[k][case] for k in shown}
+            assert shown == pytest.approx(stored, rel=0, abs=0)  # the study's own numbers
+    grid = open_study(study_folder / "grid")
+    assert grid.base == {"speed": "45 mph"}
+    assert sorted(set(grid.inputs["steering_rate"])) == pytest.approx([180, 260])
+
+
+def test_the_risk_map_is_the_share_of_spin_outs(study_folder):
+    from pitsim.app.studies import open_study
+
+    grid = open_study(study_folder / "grid")
+    xv, yv, p = grid.spin_out_probability("lateral_clearance", "steering_rate")
+    assert xv == pytest.approx([0.4, 0.8, 1.2]) and yv == pytest.approx([180, 260])
+    cases = grid.metrics["spin_out"].reshape(3, 2)  # one case per cell: 0 or 1
+    assert np.array_equal(p, cases)
+    mc = open_study(study_folder / "mc")
+    _, _, p = mc.spin_out_probability("restitution", "road_friction", bins=2)
+    ok = ~np.isnan(p)
+    assert ((p[ok] >= 0) & (p[ok] <= 1)).all()
+    assert mc.statistics is None  # no statistics.json written for this store
+
+
+def test_pitsim_app_serves_locally_warns_for_other_hosts_and_stops_on_ctrl_c(tmp_path):
+    from pitsim.app.browser import free_port
+
+    proc = pitsim("app", "--folder", tmp_path / "missing")
+    assert proc.returncode == 2 and "--folder" in proc.stderr and "Traceback" not in proc.stderr
+    port = free_port()
+    # 127.0.0.2 is loopback, but not the default: the warning shows, nothing is exposed
+    server = subprocess.Popen([sys.executable, "-m", "pitsim", "app", "--no-browser",
+                               "--host", "127.0.0.2", "--port", str(port)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              stdin=subprocess.DEVNULL,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 180
+        while True:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.2:{port}/", timeout=5) as page:
+                    assert page.status == 200
+                    assert b"pitsim" in page.read()
+                    break
+            except OSError:
+                assert server.poll() is None, server.stderr.read()
+                assert time.monotonic() < deadline
+                time.sleep(0.5)
+        server.send_signal(signal.SIGINT)
+        out, err = server.communicate(timeout=30)
+    finally:
+        if server.poll() is None:
+            server.kill()
+    assert server.returncode == 0, err
+    assert "warning: --host 127.0.0.2: the app has no login" in err
+    assert "Traceback" not in out + err
+    assert "pitsim app stopped" in out

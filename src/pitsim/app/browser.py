@@ -88,34 +88,35 @@ def running_app(folder: Path | None = None, port: int | None = None, timeout: fl
     cmd = [sys.executable, "-m", "pitsim", "app", "--no-browser", "--port", str(port)]
     if folder is not None:
         cmd += ["--folder", str(folder)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL,
-                            env={**os.environ, "COLUMNS": "200"},
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     url = f"http://127.0.0.1:{port}/"
-    try:
-        deadline = time.monotonic() + timeout
-        while True:
-            if proc.poll() is not None:
-                raise RuntimeError(f"pitsim app exited: {proc.stderr.read()}")
-            try:
-                with urllib.request.urlopen(url, timeout=5) as response:
-                    if response.status == 200:
-                        break
-            except OSError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError("pitsim app did not start")
-            time.sleep(0.5)
-        yield url, proc
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+    with tempfile.TemporaryFile("w+") as log:  # a pipe could fill up and stall the server
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True,
+                                stdin=subprocess.DEVNULL, env={**os.environ, "COLUMNS": "200"},
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        try:
+            deadline = time.monotonic() + timeout
+            while True:
+                if proc.poll() is not None:
+                    log.seek(0)
+                    raise RuntimeError(f"pitsim app exited: {log.read()}")
+                try:
+                    with urllib.request.urlopen(url, timeout=5) as response:
+                        if response.status == 200:
+                            break
+                except OSError:
+                    pass
+                if time.monotonic() > deadline:
+                    raise RuntimeError("pitsim app did not start")
+                time.sleep(0.5)
+            yield url, proc
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
 
 
 @contextmanager
@@ -182,12 +183,13 @@ def input_element(driver, key: str):
 
 def type_value(driver, key: str, text: str) -> None:
     """Type a value into a control as a person does: select all, type, Enter."""
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.keys import Keys
 
     element = input_element(driver, key)
-    element.click()
-    element.send_keys(Keys.CONTROL, "a")
-    element.send_keys(text, Keys.ENTER)
+    element.click()  # then keys to the focused box (element.send_keys moves the caret)
+    ActionChains(driver).key_down(Keys.CONTROL).send_keys("a").key_up(Keys.CONTROL) \
+        .send_keys(text).send_keys(Keys.ENTER).perform()
 
 
 def set_and_time(driver, key: str, value, timeout_ms: float = 10000) -> float:

@@ -1,0 +1,121 @@
+"""pitsim app in a real headless Chromium (Debian's chromium + chromedriver, via selenium),
+against ``pitsim app`` started as a user starts it. Skipped only when Chromium is absent
+(.ci/run installs it)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("panel", reason="the app extra is not installed: pip install -e '.[app]'")
+pytest.importorskip("selenium", reason="selenium (test extra) is not installed")
+
+from pitsim.app import browser  # noqa: E402
+
+if not browser.chromium_available():
+    pytest.skip("Debian's chromium and chromium-driver are not installed "
+                "(apt-get install chromium chromium-driver)", allow_module_level=True)
+
+
+def pitsim_run(tmp_path, *args):
+    """``pitsim run`` with these arguments; its summary.json and stderr."""
+    out = tmp_path / "cli"
+    proc = subprocess.run([sys.executable, "-m", "pitsim", "run", *map(str, args), "--out",
+                           str(out), "--quiet"], capture_output=True, text=True, timeout=600)
+    summary = json.loads((out / "summary.json").read_text()) if proc.returncode == 0 else None
+    return proc, summary
+
+
+def index_deg_s(summary) -> float:
+    import math
+
+    return round(math.degrees(summary["metrics"]["yaw_rate_index_rad_s"]), 2)
+
+
+@pytest.fixture(scope="module")
+def app_url():
+    with browser.running_app() as (url, _):
+        yield url
+
+
+@pytest.fixture
+def downloads(tmp_path):
+    folder = tmp_path / "downloads"
+    folder.mkdir()
+    return folder
+
+
+@pytest.fixture
+def page(app_url, downloads):
+    with browser.chrome(downloads) as driver:
+        browser.open_page(driver, app_url)
+        yield driver
+
+
+def wait_index(driver, previous: float) -> float:
+    browser.wait_for(driver, "return textOf('index') !== null && "
+                     "parseFloat(textOf('index')) !== arguments[0];", 30, previous)
+    return browser.index_shown(driver)
+
+
+def test_the_page_loads_with_the_papers_nominal_case(page, tmp_path):
+    _, summary = pitsim_run(tmp_path)
+    assert page.title == "pitsim: PIT explorer"
+    assert browser.index_shown(page) == index_deg_s(summary)  # -65.96 deg/s
+    assert browser.error_shown(page) == ""
+    metrics = browser.run_js(page, "return textOf('metrics');")
+    assert "yaw-rate index (post-impact target yaw rate)" in metrics and "deg/s" in metrics
+    contacts = browser.run_js(page, "return textOf('contacts');")
+    assert "collision_model" in contacts and "compliant" in contacts
+
+
+def test_typing_a_clearance_shows_the_index_of_pitsim_run(page, tmp_path):
+    before = browser.index_shown(page)
+    browser.type_value(page, "lateral_clearance", "0.6")
+    shown = wait_index(page, before)
+    _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=0.6")
+    assert shown == index_deg_s(summary)
+
+
+def test_a_bad_value_shows_the_cli_error_line(page, tmp_path):
+    browser.type_value(page, "lateral_clearance", "-1")
+    line = browser.wait_for(page, "return textOf('error');", 30)
+    proc, _ = pitsim_run(tmp_path, "--set", "lateral_clearance=-1")
+    assert proc.returncode == 2
+    assert line == proc.stderr.strip()
+    assert "Traceback" not in page.page_source
+
+
+def test_the_saved_toml_reproduces_the_run(page, tmp_path, downloads):
+    before = browser.index_shown(page)
+    browser.type_value(page, "steering_rate", "320")
+    before = wait_index(page, before)
+    browser.type_value(page, "lateral_clearance", "1.05")
+    shown = wait_index(page, before)
+    browser.click_button(page, "Save scenario TOML")
+    saved = browser.wait_download(downloads, "scenario.toml")
+    browser.click_button(page, "Download summary.json")
+    downloaded = json.loads(browser.wait_download(downloads, "summary.json").read_text())
+    proc, summary = pitsim_run(tmp_path, saved)
+    assert proc.returncode == 0, proc.stderr
+    assert index_deg_s(summary) == shown
+    assert summary == downloaded  # every metric, the scenario and every contact
+
+
+def test_pinning_a_and_changing_b_shows_both(page, tmp_path):
+    a = browser.index_shown(page)
+    browser.click_button(page, "Pin as A")
+    browser.wait_for(page, "return textOf('index-a') !== null;", 30)
+    browser.type_value(page, "lateral_clearance", "1.2")
+    b = wait_index(page, a)
+    assert float(browser.run_js(page, "return textOf('index-a');")) == a
+    _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=1.2")
+    assert b == index_deg_s(summary) != a
+    metrics = browser.run_js(page, "return textOf('metrics');")
+    assert "A (pinned)" in metrics and "B (current)" in metrics
+    # both runs are drawn: the pinned paths and outlines hold data in the browser
+    sizes = browser.run_js(page, """
+return models().filter(m => m.type === 'ColumnDataSource' && 'tx' in m.data)
+               .map(m => m.data.tx.length);""")
+    assert len(sizes) == 2 and min(sizes) > 100

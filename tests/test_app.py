@@ -50,8 +50,13 @@ def test_the_page_has_a_control_for_every_cli_key_and_no_other(cli_help_keys):
     page = Explorer()
     assert cli_help_keys == set(Scenario.model_fields)  # the parse of --help is complete
     assert set(page.widgets) == cli_help_keys
-    grouped = {w.label for g in page.accordion.objects for w in g.objects}
-    assert grouped == {c.label for c in page.controls.values()}  # every control is shown
+    def walk(layout):
+        yield layout
+        for child in getattr(layout, "objects", []):
+            yield from walk(child)
+
+    shown = {id(w) for w in walk(page.accordion)}
+    assert all(id(w) in shown for w in page.widgets.values())  # every control is on the page
 
 
 def test_controls_carry_the_models_unit_range_and_default():
@@ -202,7 +207,8 @@ def test_the_time_series_are_the_runs_in_display_units(page):
         assert np.abs(series[name][before]).max() < 1e-9
     after = ~before
     vx, vy = r.target.vx[view.index][after], r.target.vy[view.index][after]
-    assert np.allclose(series["sideslip"][after], np.degrees(np.arctan2(vy, vx)))
+    wrapped = (series["sideslip"][after] - np.degrees(np.arctan2(vy, vx)) + 180) % 360 - 180
+    assert np.abs(wrapped).max() < 1e-9  # the same angle, unwrapped through the spin
     assert series["j"].max() == pytest.approx(r.metrics.peak_j_m_s, rel=0.02)  # sampled
 
 

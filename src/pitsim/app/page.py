@@ -316,6 +316,7 @@ class Explorer:
                          title=label, tools="pan,box_zoom,reset,save", toolbar_location=None,
                          **({"x_range": x_range} if x_range is not None else {}))
             x_range = fig.x_range
+            fig.min_border_left = 60  # room for any tick labels: a new run keeps the layout
             fig.title.text_font_size = "12px"
             fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["windows"],
                      fill_color=CONTACT_COLOR, fill_alpha=0.25, line_alpha=0)
@@ -329,8 +330,8 @@ class Explorer:
                                         interval=40, loop_policy="once",
                                         show_loop_controls=False, sizing_mode="stretch_width")
         self.player.param.watch(self._frame, "value")
-        self.clock = pn.pane.HTML("", width=330, height=40)
-        self.metrics = pn.pane.HTML("", stylesheets=[STYLE], height=330, width=620)
+        self.clock = pn.pane.HTML("", width=440, height=40)
+        self.metrics = pn.pane.HTML("", stylesheets=[STYLE], height=370, width=620)
         self.contact_list = pn.pane.HTML("", stylesheets=[STYLE], height=180,
                                          sizing_mode="stretch_width",
                                          styles={"overflow-y": "auto"})
@@ -355,14 +356,20 @@ class Explorer:
         self.downloads = downloads
         groups = {}
         for key, c in self.controls.items():
-            groups.setdefault(c.group, []).append(self.widgets[key])
+            shown = self.widgets[key]
+            if c.kind == "number":  # the slider has no tooltip of its own
+                tip = pn.widgets.TooltipIcon(
+                    value=f"{c.description}; allowed: {c.bounds}; default {c.default:g} "
+                          f"{c.unit}; any value may be typed in the box", width=22)
+                shown = pn.Row(shown, tip, sizing_mode="stretch_width")
+            groups.setdefault(c.group, []).append(shown)
         order = [g for g in (*GROUPS, DEFAULT_GROUP) if g in groups]
         self.accordion = pn.Accordion(*[(g, pn.Column(*groups[g], sizing_mode="stretch_width"))
                                         for g in order], active=[0], toggle=False,
                                       sizing_mode="stretch_width")
         sidebar = pn.Column(
             pn.pane.HTML("<b>Scenario</b> (a bare number is in the unit shown; hover the "
-                         "&#9432; for the range)"),
+                         "(?) for the range)"),
             self.accordion, self.reset_button,
             pn.pane.HTML("<b>Load a scenario TOML</b>"), self.upload, downloads,
             pn.pane.HTML("<b>Compare</b>: pin this run as A, then change B"),
@@ -386,8 +393,8 @@ class Explorer:
             self.src["B"][name].data = data
         frames = len(v.index)
         frame = v.frame_at(t_old) if t_old is not None else frames - 1
-        with self.player.param.update(end=frames - 1):
-            pass
+        if self.player.end != frames - 1:
+            self.player.end = frames - 1
         if self.player.value != frame:
             self.player.value = frame  # draws the frame
         else:

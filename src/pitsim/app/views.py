@@ -24,7 +24,7 @@ SERIES = (
     ("lateral_velocity", "target lateral velocity [m/s]", 1.0),
     ("j", "J = |vy| + |W r| (Eq. 15) [m/s]", 1.0),
     ("contact_force", "contact force [kN]", 1e-3),
-    ("sideslip", "target sideslip [deg]", math.degrees(1.0)),
+    ("sideslip", "target sideslip, continuous through a spin [deg]", math.degrees(1.0)),
     ("load_transfer", "target load transfer ratio [-] (1: wheel lift)", 1.0),
 )
 
@@ -61,7 +61,7 @@ class RunView:
             "lateral_velocity": r.target.vy[i],
             "j": r.j[i],
             "contact_force": r.contact_force[i],
-            "sideslip": sideslip(r.target.vx[i], r.target.vy[i]),
+            "sideslip": np.unwrap(sideslip(r.target.vx[i], r.target.vy[i])),  # a spin: > 180
             "load_transfer": r.load_transfer[i],
         }
         data = {"t": self.time}

@@ -119,3 +119,31 @@ def test_pinning_a_and_changing_b_shows_both(page, tmp_path):
 return models().filter(m => m.type === 'ColumnDataSource' && 'tx' in m.data)
                .map(m => m.data.tx.length);""")
     assert len(sizes) == 2 and min(sizes) > 100
+
+
+@pytest.fixture(scope="module")
+def study_app(tmp_path_factory):
+    from pitsim.studies.grid import Axis, run_grid
+
+    folder = tmp_path_factory.mktemp("studies")
+    run_grid([Axis.parse("lateral_clearance=0.4,0.6,1.0")], {"steering_rate": 300},
+             folder / "clearance", progress=False)
+    with browser.running_app(folder=folder) as (url, _):
+        yield url
+
+
+def test_clicking_a_case_of_a_study_loads_it_into_the_live_run(study_app, tmp_path):
+    with browser.chrome() as driver:
+        browser.open_page(driver, study_app)
+        before = browser.index_shown(driver)
+        browser.run_js(driver, "models().find(m => m.type.endsWith('Tabs')).active = 1;")
+        browser.click_button(driver, "Open")
+        rows = browser.wait_for(driver, """
+const table = models().find(m => m.type.endsWith('DataTabulator'));
+const rows = table && viewOf(table).el.shadowRoot.querySelectorAll('.tabulator-row');
+return rows && rows.length === 3 ? rows : null;""", 30)
+        rows[2].click()  # lateral_clearance = 1.0 m
+        shown = wait_index(driver, before)
+    _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=1.0", "--set",
+                            "steering_rate=300")
+    assert shown == index_deg_s(summary)

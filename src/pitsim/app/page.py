@@ -538,7 +538,7 @@ class Explorer:
         for w in (self.risk_x, self.risk_y):
             w.param.watch(self._risk_changed, "value")
         self.risk_pane = pn.pane.Bokeh(None, sizing_mode="stretch_width")
-        self.hist_pane = pn.Row(sizing_mode="stretch_width")
+        self.hist_pane = pn.Row(sizing_mode="stretch_width", min_height=230)
         self.case_table = pn.widgets.Tabulator(None, disabled=True, selectable=1,
                                                pagination="remote", page_size=15,
                                                show_index=False, sizing_mode="stretch_width")
@@ -566,9 +566,11 @@ class Explorer:
         columns = {"case": np.arange(study.n)}
         for key in study.keys:
             c = self.controls.get(key)
-            columns[c.label if c else key] = study.inputs[key]
+            values = study.inputs[key]
+            columns[c.label if c else key] = np.round(values, 6) if values.dtype.kind == "f" \
+                else values
         for name, label, factor in SHOWN:
-            columns[label] = study.metrics[name] * factor
+            columns[label] = np.round(study.metrics[name] * factor, 2)  # shown, not used
         spin = study.metrics["spin_out"]
         columns["spun out"] = np.where(np.isnan(spin), "", np.where(spin > 0, "yes", "no"))
         columns["error"] = study.error
@@ -651,7 +653,7 @@ class Explorer:
                 counts, edges = np.histogram(values, bins=min(40, max(5, len(values) // 5)))
                 fig.quad(left=edges[:-1], right=edges[1:], bottom=0, top=counts,
                          fill_color="#4c72b0", line_color="white")
-            figs.append(fig)
+            figs.append(pn.pane.Bokeh(fig))
         self.hist_pane.objects = figs
 
     @_guarded

@@ -4,7 +4,6 @@ load/save, studies. One ``Explorer`` per browser session; every callback goes th
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import html
 import io
@@ -113,9 +112,7 @@ class Explorer:
                     dynamic=False),
             sizing_mode="stretch_width", stylesheets=[STYLE])
         self.tabs = self.layout[1]
-        self._ready = False
         self.rerun()
-        self._ready = True
 
     # --- controls ------------------------------------------------------------------------
 
@@ -232,25 +229,10 @@ class Explorer:
         """Validate the overrides as the CLI does, simulate, and redraw."""
         scenario = load_scenario(None, check_files(self.overrides, self.controls, self.folder))
         result = simulate(scenario)
-        with self._batched():
-            self.view = RunView.of(result)
-            self.run_overrides = dict(self.overrides)
-            self.show_error("")
-            self._draw()
-
-    @contextlib.contextmanager
-    def _batched(self):
-        """Send the changes of a redraw to the browser as one message, not one per property
-        (Bokeh's document hold; Panel's own hold lost the first update of a session)."""
-        doc = pn.state.curdoc if self._ready else None
-        if doc is None or doc.callbacks.hold_value is not None:
-            yield
-            return
-        doc.hold("combine")
-        try:
-            yield
-        finally:
-            doc.unhold()
+        self.view = RunView.of(result)
+        self.run_overrides = dict(self.overrides)
+        self.show_error("")
+        self._draw()
 
     def _index_html(self, stale: bool = False) -> str:
         if self.view is None:

@@ -317,3 +317,16 @@ def test_pitsim_app_serves_locally_warns_for_other_hosts_and_stops_on_ctrl_c(tmp
     assert "warning: --host 127.0.0.2: the app has no login" in err
     assert "Traceback" not in out + err
     assert "pitsim app stopped" in out
+
+
+def test_reset_returns_every_control_to_the_papers_nominal_case():
+    page = Explorer()
+    page.load_toml(b'speed = "50 mph"\nside = "left"\n', "mine.toml")
+    assert page.widgets["speed"].value == pytest.approx(22.352)
+    # the mirror image: the same yaw-rate index with the opposite sign
+    assert page.view.result.metrics.yaw_rate_index_rad_s > 0
+    page._reset()
+    assert page.overrides == {}
+    assert page.widgets["speed"].value == build_controls()["speed"].default
+    assert page.widgets["side"].value == "right"
+    assert page.view.result.metrics == simulate().metrics

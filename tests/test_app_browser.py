@@ -147,3 +147,18 @@ return rows && rows.length === 3 ? rows : null;""", 30)
     _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=1.0", "--set",
                             "steering_rate=300")
     assert shown == index_deg_s(summary)
+
+
+def test_an_uploaded_scenario_file_is_run_as_pitsim_run_runs_it(page, tmp_path):
+    scenario = tmp_path / "upload.toml"
+    scenario.write_text('speed = "50 mph"\nlateral_clearance = 1.0\nsteering_rate = 300\n')
+    before = browser.index_shown(page)
+    field = browser.run_js(page, """
+const m = models().find(m => m.type.endsWith('FileInput'));
+return viewOf(m).el.shadowRoot.querySelector('input[type=file]');""")
+    field.send_keys(str(scenario))
+    shown = wait_index(page, before)
+    _, summary = pitsim_run(tmp_path, scenario)
+    assert shown == index_deg_s(summary)
+    speed = browser.input_element(page, "speed").get_attribute("value")
+    assert float(speed) == 22.352  # the controls show the file's values in their units

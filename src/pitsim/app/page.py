@@ -37,7 +37,7 @@ from pitsim.app.views import (
     contact_rows,
     metric_rows,
 )
-from pitsim.config import ConfigError, load_scenario
+from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
 from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR
 from pitsim.simulate import SimulationError, simulate
 from pitsim.units import from_si
@@ -176,8 +176,6 @@ class Explorer:
                 widget = self.widgets[key]
                 value = getattr(scenario, key)
                 if c.kind == "number":
-                    from pitsim.config import Scenario, _unit_of
-
                     unit = _unit_of(Scenario.model_fields[key])
                     value = float(f"{from_si(value, unit.input, unit.si):.12g}")
                     if value > widget.end:
@@ -194,12 +192,12 @@ class Explorer:
         finally:
             self._syncing = False
 
-    def set_overrides(self, overrides: dict, where: str | None = None) -> None:
-        """Replace the scenario by these overrides (a loaded file, a study's case)."""
+    def set_overrides(self, overrides: dict, file_name: str | None = None) -> None:
+        """Replace the scenario by these overrides: a study's case, or the content of a
+        loaded scenario file (validated as ``pitsim run FILE`` validates it)."""
         overrides = check_files(overrides, self.controls, self.folder)
-        scenario = load_scenario(None, overrides) if where is None else None
-        if where is not None:
-            scenario = self._load_file_text(where, overrides)
+        scenario = load_scenario(None, overrides) if file_name is None \
+            else self._load_file_text(file_name, overrides)
         self.overrides = dict(overrides)
         self._sync_widgets(scenario)
         self.rerun()
@@ -465,7 +463,7 @@ class Explorer:
             data = tomllib.loads(content.decode())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{name}: not a valid TOML file ({exc})") from None
-        self.set_overrides(data, where=name)
+        self.set_overrides(data, file_name=name)
 
     def scenario_text(self) -> str:
         """The scenario of the run shown, as a TOML file that ``pitsim run`` reproduces."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import socket
 from pathlib import Path
 
 DEFAULT_PORT = 5006
@@ -16,10 +17,9 @@ def warm_up() -> None:
     simulate()
 
 
-def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None,
-                open_browser: bool = False, on_page=None):
-    """A started (not yet running) server of the app; each browser session gets its own
-    Explorer. ``on_page(explorer)`` is called for every new page (tests use it)."""
+def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None):
+    """The app's server, listening but not yet running; each browser session gets its own
+    Explorer."""
     import panel as pn
 
     from pitsim.app.page import Explorer
@@ -28,15 +28,15 @@ def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path 
                  design="native")
 
     def page():
-        explorer = Explorer(folder)
-        if on_page is not None:
-            on_page(explorer)
-        return explorer.layout
+        return Explorer(folder).layout
 
-    origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost")]
-    if host not in LOCAL:
-        origins = ["*"]
-    return pn.serve({"/": page}, port=port, address=host, show=open_browser, start=False,
+    if port == 0:  # any free port: the origins below must name the real one
+        with socket.socket() as probe:
+            probe.bind((host, 0))
+            port = probe.getsockname()[1]
+    # the websocket accepts pages served from here only (not another site open in a browser)
+    origins = [f"{h}:{port}" for h in {"127.0.0.1", "localhost", host}]
+    return pn.serve({"/": page}, port=port, address=host, show=False, start=False,
                     title="pitsim: PIT explorer", websocket_origin=origins, threaded=False,
                     print_url=False)
 
@@ -49,7 +49,7 @@ def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None
     for name in ("bokeh", "tornado"):
         logging.getLogger(name).setLevel(logging.WARNING)
     warm_up()
-    server = make_server(host, port, folder, open_browser=False)
+    server = make_server(host, port, folder)
     server.start()
     url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{server.port}/"
     announce(f"pitsim app: {url} (Ctrl-C stops it)")

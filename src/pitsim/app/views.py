@@ -121,7 +121,8 @@ def sideslip(vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
     return np.arctan2(vy, vx)
 
 
-# (label, unit, value from Metrics) of the metrics table, the CLI's table and more
+# (label, unit, value from Metrics, format; None: yes/no) of the metrics table: the CLI's
+# table and more
 METRICS = (
     ("yaw-rate index (post-impact target yaw rate)", "deg/s",
      lambda m: math.degrees(m.yaw_rate_index_rad_s), "{:.2f}"),

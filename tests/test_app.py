@@ -219,7 +219,7 @@ def test_pinning_a_and_changing_b_shows_both():
     a, b = page.pinned.result.metrics, page.view.result.metrics
     assert a == simulate().metrics
     assert b == simulate(Scenario(lateral_clearance=1.2)).metrics
-    assert len(page.src["A"]["paths"].data["tx"]) > 100
+    assert len(page.src["A"]["track"].data["tx"]) > 100
     assert len(page.src["A"]["now"].data["xs"]) == 2
     # a later start from further out: the pursuer reaches the target later (Eq. 2)
     assert b.first_contact_time_s > a.first_contact_time_s

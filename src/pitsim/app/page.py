@@ -253,11 +253,12 @@ class Explorer:
     def _build_live(self):
         self.src = {run: {name: ColumnDataSource(data=empty) for name, empty in (
             ("ghost", {"xs": [], "ys": [], "car": []}),
-            ("now", {"xs": [], "ys": [], "fx": [], "fy": [], "car": []}),
-            ("paths", {"tx": [], "ty": [], "px": [], "py": []}),
-            ("contacts", {"x": [], "y": [], "n": [], "t": []}),
-            ("series", {"t": [], **{name: [] for name, _, _ in SERIES}}),
-            ("windows", {"left": [], "right": []}))} for run in ("B", "A")}
+            # few sources, so that a redraw is few messages (the browser paints once)
+            ("now", {"xs": [], "ys": [], "fx": [], "fy": [], "car": [], "t": []}),
+            ("track", {"t": [], "tx": [], "ty": [], "px": [], "py": [],
+                       **{name: [] for name, _, _ in SERIES}}),
+            ("contacts", {"x": [], "y": [], "n": [], "t": [], "left": [], "right": []}))}
+            for run in ("B", "A")}
         colors = factor_cmap("car", [TARGET_COLOR, PURSUER_COLOR], CARS)
         top = figure(height=400, sizing_mode="stretch_width", match_aspect=True,
                      x_axis_label="X along the road [m]", y_axis_label="Y, to the left [m]",
@@ -266,15 +267,15 @@ class Explorer:
         b, a = self.src["B"], self.src["A"]
         top.patches("xs", "ys", source=b["ghost"], fill_alpha=0, line_color=colors,
                     line_alpha=0.3)
-        top.line("tx", "ty", source=a["paths"], color=PINNED_COLOR, line_dash="dotted",
+        top.line("tx", "ty", source=a["track"], color=PINNED_COLOR, line_dash="dotted",
                  line_width=2)
-        top.line("px", "py", source=a["paths"], color=PINNED_COLOR, line_dash="dotted",
+        top.line("px", "py", source=a["track"], color=PINNED_COLOR, line_dash="dotted",
                  line_width=2)
         top.patches("xs", "ys", source=a["now"], fill_alpha=0.12, fill_color=PINNED_COLOR,
                     line_color=PINNED_COLOR, line_dash="dashed", line_width=2)
-        top.line("tx", "ty", source=b["paths"], color=TARGET_COLOR, line_dash="dashed",
+        top.line("tx", "ty", source=b["track"], color=TARGET_COLOR, line_dash="dashed",
                  legend_label="target CG path")
-        top.line("px", "py", source=b["paths"], color=PURSUER_COLOR, line_dash="dashed",
+        top.line("px", "py", source=b["track"], color=PURSUER_COLOR, line_dash="dashed",
                  legend_label="pursuer CG path")
         top.patches("xs", "ys", source=b["now"], fill_color=colors, fill_alpha=0.4,
                     line_color=colors, line_width=1.5)
@@ -288,7 +289,6 @@ class Explorer:
         top.legend.label_text_font_size = "11px"
         top.legend.background_fill_alpha = 0.7
         self.top = top
-        self.cursor = ColumnDataSource({"t": [0.0]})  # the time shown, in every panel
         panels = []
         x_range = None
         for name, label, _ in SERIES:
@@ -298,23 +298,22 @@ class Explorer:
             x_range = fig.x_range
             fig.min_border_left = 60  # room for any tick labels: a new run keeps the layout
             fig.title.text_font_size = "12px"
-            fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["windows"],
+            fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["contacts"],
                      fill_color=CONTACT_COLOR, fill_alpha=0.25, line_alpha=0)
-            lines = [fig.line("t", name, source=a["series"], color=PINNED_COLOR,
+            lines = [fig.line("t", name, source=a["track"], color=PINNED_COLOR,
                               line_dash="dashed", line_width=1.5),
-                     fig.line("t", name, source=b["series"], color=TARGET_COLOR, line_width=2)]
+                     fig.line("t", name, source=b["track"], color=TARGET_COLOR, line_width=2)]
             fig.y_range = DataRange1d(renderers=lines)  # the shading does not stretch it
-            fig.vspan(x="t", source=self.cursor, line_color="black", line_width=1)
+            fig.vspan(x="t", source=b["now"], line_color="black", line_width=1)  # cursor
             panels.append(fig)
         self.player = pn.widgets.Player(label="time", start=0, end=1, value=0, step=FRAME_STEP,
                                         interval=40, loop_policy="once",
                                         show_loop_controls=False, sizing_mode="stretch_width")
         self.player.param.watch(self._frame, "value")
         self.clock = pn.pane.HTML("", width=440, height=40)
-        self.metrics = pn.pane.HTML("", stylesheets=[STYLE], height=370, width=620)
-        self.contact_list = pn.pane.HTML("", stylesheets=[STYLE], height=180,
-                                         sizing_mode="stretch_width",
-                                         styles={"overflow-y": "auto"})
+        # the metrics and the contacts of summary.json, one pane (one message a redraw)
+        self.metrics = pn.pane.HTML("", stylesheets=[STYLE], height=600,
+                                    sizing_mode="stretch_width", styles={"overflow-y": "auto"})
         self.compare_text = pn.pane.HTML("", sizing_mode="stretch_width", height=24)
         self.pin_button = pn.widgets.Button(label="Pin as A", color="primary")
         self.unpin_button = pn.widgets.Button(label="Clear A")
@@ -358,18 +357,15 @@ class Explorer:
             self.error, self.index, self.compare_text, top,
             pn.Row(self.player, self.clock, sizing_mode="stretch_width"),
             pn.GridBox(*panels, ncols=2, sizing_mode="stretch_width"),
-            pn.pane.HTML("<b>Metrics</b> (summary.json)"), self.metrics,
-            pn.pane.HTML("<b>Contacts</b> (summary.json: impulses on the target)"),
-            self.contact_list,
+            self.metrics,
             sizing_mode="stretch_width")
         self.live = pn.Row(sidebar, main, sizing_mode="stretch_width")
 
     def _draw(self):
         v = self.view
         t_old = self._shown_time
-        for name, data in (("ghost", v.ghosts()), ("paths", v.paths()),
-                           ("contacts", v.contacts()), ("series", v.series()),
-                           ("windows", v.contact_windows())):
+        for name, data in (("ghost", v.ghosts()), ("track", {**v.series(), **v.paths()}),
+                           ("contacts", {**v.contacts(), **v.contact_windows()})):
             self.src["B"][name].data = data
         frames = len(v.index)
         frame = v.frame_at(t_old) if t_old is not None else frames - 1
@@ -391,9 +387,10 @@ class Explorer:
             rows = [(r[0], r[1], r[4]) for r in rows]
         else:
             header = ("metric", "B (current)", "A (pinned)", "B - A", "unit")
-        self.metrics.object = _table(header, rows, "metrics")
-        self.contact_list.object = _table(CONTACT_COLUMNS, contact_rows(self.view.result),
-                                          "contacts")
+        self.metrics.object = (
+            "<b>Metrics</b> (summary.json)" + _table(header, rows, "metrics")
+            + "<br><b>Contacts</b> (summary.json: impulses on the target)"
+            + _table(CONTACT_COLUMNS, contact_rows(self.view.result), "contacts"))
         if self.pinned is not None:
             now = self.run_overrides
             changed = sorted(set(now) | set(self.pinned_overrides))
@@ -414,10 +411,10 @@ class Explorer:
         frame = int(np.clip(frame, 0, len(v.index) - 1))
         t = float(v.time[frame])
         self._shown_time = t
-        self.src["B"]["now"].data = v.outlines(frame)
+        self.src["B"]["now"].data = {**v.outlines(frame), "t": [t, t]}
         if self.pinned is not None:
-            self.src["A"]["now"].data = self.pinned.outlines(self.pinned.frame_at(t))
-        self.cursor.data = {"t": [t]}
+            self.src["A"]["now"].data = {**self.pinned.outlines(self.pinned.frame_at(t)),
+                                         "t": [t, t]}
         r = v.result
         i = int(v.index[frame])
         self.clock.object = (f"<span style='font-family:monospace'>t = {t:5.2f} s &nbsp; "
@@ -432,8 +429,7 @@ class Explorer:
             return
         self.pinned = self.view
         self.pinned_overrides = dict(self.run_overrides)
-        for name, data in (("paths", self.pinned.paths()), ("series", self.pinned.series())):
-            self.src["A"][name].data = data
+        self.src["A"]["track"].data = {**self.pinned.series(), **self.pinned.paths()}
         self._draw()
 
     @_guarded

@@ -21,6 +21,7 @@ pytest.importorskip("panel", reason="the app extra is not installed: pip install
 from pitsim import Scenario, load_scenario, simulate  # noqa: E402
 from pitsim.app.controls import (  # noqa: E402
     DEFAULT_GROUP,
+    Control,
     build_controls,
     check_files,
     group_of,
@@ -169,6 +170,12 @@ def test_files_outside_the_folder_are_refused(tmp_path):
                            controls, tmp_path)
     assert resolved == {"target_vehicle": str(tmp_path / "heavy.toml"),
                         "pursuer_vehicle": "suv"}
+    # a key that takes a TOML value (a table over time) may name a file: the folder's only
+    table = Control("input_table", "other", "toml", "", "", "a table or a file")
+    with pytest.raises(ConfigError, match="input_table = '/etc/hostname': files are read"):
+        check_files({"input_table": "/etc/hostname"}, {"input_table": table}, tmp_path)
+    assert check_files({"input_table": "heavy.toml"}, {"input_table": table}, tmp_path) == \
+        {"input_table": str(tmp_path / "heavy.toml")}
     page = Explorer(tmp_path)
     with pytest.raises(ConfigError, match="only inside --folder"):
         page.open_study(tmp_path.parent)

@@ -178,6 +178,14 @@ def check_files(overrides: dict, controls: dict[str, Control], folder: Path | No
     resolved = dict(overrides)
     for key, value in overrides.items():
         control = controls.get(key)
+        if control is not None and control.kind == "toml" and isinstance(value, str):
+            # a key typed as TOML may also take a file (a table over time): folder only
+            if value in allowed:
+                resolved[key] = allowed[value]
+            elif Path(value).exists() and value not in allowed.values():
+                raise ConfigError(f"{key} = {value!r}: files are read only inside the folder "
+                                  "given to pitsim app --folder")
+            continue
         if control is None or control.kind != "file" or value in control.choices:
             continue
         if isinstance(value, str) and value in allowed.values():

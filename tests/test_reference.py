@@ -1,0 +1,38 @@
+"""Existing scenarios give the results recorded before the engine was split into stages and
+the scenario features of issue 9 were added (tests/reference_cases.py)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pitsim import Scenario, simulate
+from reference_cases import CASES, REFERENCE_FILE, fingerprint, scenario_of
+
+AFTER_KEY = ("pursuer_after_contact" if "pursuer_after_contact" in Scenario.model_fields
+             else "pursuer_steering_after_contact")
+REFERENCE = json.loads(REFERENCE_FILE.read_text())
+
+
+def _close(actual, expected, where):
+    # bit-identical up to 1e-12 relative (the recorded values are exact float64 reprs)
+    np.testing.assert_allclose(np.asarray(actual, dtype=float),
+                               np.asarray(expected, dtype=float), rtol=1e-12, atol=1e-12,
+                               err_msg=where)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_existing_scenarios_are_unchanged(name):
+    got = fingerprint(simulate(scenario_of(name, AFTER_KEY)))
+    ref = REFERENCE[name]
+    assert got["n_samples"] == ref["n_samples"]
+    assert got["metrics"].keys() >= ref["metrics"].keys()
+    for key, value in ref["metrics"].items():
+        _close(got["metrics"][key], value, f"{name}: metric {key}")
+    assert len(got["contacts"]) == len(ref["contacts"]), name
+    for i, (a, b) in enumerate(zip(got["contacts"], ref["contacts"], strict=True)):
+        for key, value in b.items():
+            _close(a[key], value, f"{name}: contact {i} {key}")
+    for key, value in ref["samples"].items():
+        _close(got["samples"][key], value, f"{name}: {key} samples")
+        _close(got["sums"][key], ref["sums"][key], f"{name}: {key} sum")

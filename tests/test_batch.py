@@ -15,7 +15,7 @@ def test_batch_equals_single_runs():
                  Scenario(collision_duration=0.0, steering_rate="120 deg/s"),
                  Scenario(target_esc="on", target_driver="skilled", speed="50 mph"),
                  Scenario(collision_model="paper_literal",
-                          pursuer_steering_after_contact="release"),
+                          pursuer_after_contact="release"),
                  Scenario(max_time_to_contact=0.2)]  # fails: no contact
     batch = simulate_batch(scenarios)
     for i, scenario in enumerate(scenarios[:-1]):

@@ -50,7 +50,7 @@ def test_no_throttle_leaves_every_drivetrain_identical_to_the_core():
 
 
 MILD = {"lateral_clearance": 0.3, "steering_rate": "120 deg/s",
-        "pursuer_steering_after_contact": "release", "duration_after_contact": 5.0}
+        "pursuer_after_contact": "release", "duration_after_contact": 5.0}
 
 
 def test_throttle_held_front_drive_resists_the_spin_rear_drive_spins():

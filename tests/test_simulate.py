@@ -125,7 +125,7 @@ def test_mirrored_scenario_gives_the_mirrored_result(nominal):
 
 
 def test_hold_freezes_the_pursuer_steering_at_contact(nominal):
-    held = simulate(Scenario(pursuer_steering_after_contact="hold"))
+    held = simulate(Scenario(pursuer_after_contact="hold"))
     t_c = held.metrics.first_contact_time_s
     after = held.time >= t_c
     assert np.ptp(held.pursuer.steer[after]) < 1e-12

@@ -17,7 +17,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import annotated_types
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
 
 from pitsim.core.types import GRAVITY, VehicleParams
 from pitsim.units import from_si, to_si
@@ -134,9 +141,87 @@ DRIVE_FRONT_SHARE = {"fwd": 1.0, "rwd": 0.0, "awd": 0.5}
 CollisionModel = Literal["consistent", "paper_literal"]
 ImpactTireLaw = Literal["linear_increment", "saturated"]
 SlipModel = Literal["bounded", "paper"]
-SteeringAfterContact = Literal["continue", "hold", "release"]
+PursuerAfterContact = Literal["continue", "hold", "release", "brake", "evade"]
+RENAMED_KEYS = {"pursuer_steering_after_contact": "pursuer_after_contact"}
 OnOff = Literal["off", "on"]
 DriverKind = Literal["none", "skilled", "panic"]
+
+
+TABLE_COLUMNS = {  # column: (unit given, SI unit, lower, upper bound in the given unit)
+    "steering_wheel_angle": ("deg", "rad", -3600.0, 3600.0),
+    "brake": ("m/s^2", "m/s^2", 0.0, 30.0),
+    "throttle": ("m/s^2", "m/s^2", 0.0, 10.0),
+}
+
+
+def _read_table_csv(value: Any) -> Any:
+    """A CSV file name becomes the table's columns: time_s and any of
+    steering_wheel_angle_deg, brake_m_s2, throttle_m_s2 (one row per point)."""
+    if not isinstance(value, str):
+        return value
+    import csv
+
+    path = Path(value)
+    if not path.is_file():
+        raise ValueError(f"{value}: no such CSV file")
+    names = {"time_s": "time", "steering_wheel_angle_deg": "steering_wheel_angle",
+             "brake_m_s2": "brake", "throttle_m_s2": "throttle"}
+    try:
+        with path.open(newline="") as stream:
+            rows = list(csv.DictReader(stream))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{value}: cannot be read ({exc})") from None
+    header = list(rows[0]) if rows else []
+    unknown = [h for h in header if h not in names]
+    if not rows or unknown or "time_s" not in header:
+        raise ValueError(f"{value}: expected a header time_s and any of "
+                         f"{', '.join(list(names)[1:])}, one row per point"
+                         + (f" (unknown: {', '.join(unknown)})" if unknown else ""))
+    try:
+        return {names[h]: [float(r[h]) for r in rows] for h in header}
+    except (TypeError, ValueError):
+        raise ValueError(f"{value}: every cell must be a number") from None
+
+
+class InputTable(_Model):
+    """One car's inputs over time, linear between the points (time in s, steering-wheel
+    angle in deg, left positive, brake as a deceleration demand and throttle as an
+    acceleration demand in m/s^2); given inline in the TOML or as a CSV file name."""
+
+    time: list[float] = Field(min_length=1, max_length=100000)
+    steering_wheel_angle: list[float] | None = None
+    brake: list[float] | None = None
+    throttle: list[float] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> InputTable:
+        t = self.time
+        if not all(math.isfinite(v) and 0 <= v <= 1e4 for v in t) or \
+                any(b <= a for a, b in zip(t, t[1:], strict=False)):
+            raise ValueError("time must rise strictly, between 0 and 10000 s")
+        given = [c for c in TABLE_COLUMNS if getattr(self, c) is not None]
+        if not given:
+            raise ValueError(f"give at least one of {', '.join(TABLE_COLUMNS)} beside time")
+        for column in given:
+            unit, _, lower, upper = TABLE_COLUMNS[column]
+            values = getattr(self, column)
+            if len(values) != len(t):
+                raise ValueError(f"{column} has {len(values)} points, time {len(t)}")
+            if not all(math.isfinite(v) and lower <= v <= upper for v in values):
+                raise ValueError(f"{column} must be between {lower:g} and {upper:g} {unit}")
+        return self
+
+    def channels(self) -> dict[str, tuple[list[float], list[float]]]:
+        """column -> (time [s], values [SI]) of the columns given."""
+        out = {}
+        for column, (unit, si, _, _) in TABLE_COLUMNS.items():
+            values = getattr(self, column)
+            if values is not None:
+                out[column] = (list(self.time), [to_si(v, unit, si) for v in values])
+        return out
+
+
+TableOrFile = Annotated[InputTable, BeforeValidator(_read_table_csv)]
 
 
 class Scenario(_Model):
@@ -169,9 +254,25 @@ class Scenario(_Model):
         "tire forces in the collision window: the paper's linear increment, or saturated"))
     slip_model: SlipModel = Field("bounded", description=(
         "tire slip: bounded at large angles and vx <= 0, or the paper's delta - v/u"))
-    pursuer_steering_after_contact: SteeringAfterContact = Field("continue", description=(
-        "the pursuer keeps ramping its steering, holds the angle reached at contact, or "
-        "releases the wheel back to centre at the same rate"))
+    pursuer_after_contact: PursuerAfterContact = Field("continue", description=(
+        "the pursuer after the first contact: keeps ramping its steering, holds the angle "
+        "reached, releases the wheel to centre at steering_rate; brake: after "
+        "pursuer_reaction_delay full ABS braking, wheel back to centre; evade: the same "
+        "braking, steering away from the target (docs/design.md)"))
+    pursuer_reaction_delay: Seconds = Field(0.5, ge=0, le=5, description=(
+        "first contact to the pursuer's braking (brake, evade)"))
+    pursuer_evade_angle: quantity("deg", "rad") = Field(math.radians(90), gt=0,
+                                                        le=math.radians(720), description=(
+        "steering-wheel angle away from the target that evade turns to, at steering_rate"))
+    pursuer_speed: quantity("m/s") | None = Field(None, gt=0, le=70, description=(
+        "initial speed of the pursuer (default: the target's speed)"))
+    pursuer_start_x: Meters | None = Field(None, ge=-100, le=100, description=(
+        "pursuer CG ahead (+) of the target CG at t = 0, m (default: aligned so that the "
+        "impact offsets meet at the first contact); the lateral start is lateral_clearance"))
+    target_inputs: TableOrFile | None = Field(None, description=(
+        "the target's input table over time: an inline table or a CSV file (README)"))
+    pursuer_inputs: TableOrFile | None = Field(None, description=(
+        "the pursuer's input table over time (its steering replaces the ramp of Eq. 1)"))
     target_esc: OnOff = Field("off", description="the target's yaw-stability control (ESC)")
     esc_file: str = Field("default", description=(
         "ESC parameters: 'default' (pitsim/controllers/esc.toml) or a TOML file"))
@@ -214,7 +315,10 @@ class Scenario(_Model):
 # --- loading --------------------------------------------------------------------------------
 
 def _unit_of(field) -> Unit | None:
-    for item in field.metadata:
+    # an optional quantity (X | None) carries its unit inside the union
+    inner = [m for arg in getattr(field.annotation, "__args__", ())
+             for m in getattr(arg, "__metadata__", ())]
+    for item in [*field.metadata, *inner]:
         if isinstance(item, Unit):
             return item
     return None
@@ -258,7 +362,10 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], where:
         field = model.model_fields.get(str(err["loc"][0])) if err["loc"] else None
         given = data.get(err["loc"][0], err.get("input")) if err["loc"] else err.get("input")
         kind = err["type"]
-        if kind == "extra_forbidden":
+        if kind == "extra_forbidden" and name in RENAMED_KEYS:
+            lines.append(f"{where}: '{name}' was renamed: use {RENAMED_KEYS[name]} = "
+                         f"{given!r} (choices: continue, hold, release, brake, evade)")
+        elif kind == "extra_forbidden":
             close = difflib.get_close_matches(name, known, n=1)
             hint = (f"did you mean '{close[0]}'?" if close
                     else f"known keys: {', '.join(known)}")
@@ -364,7 +471,8 @@ def scenario_help() -> list[tuple[str, str, str, str]]:
         default = field.default
         if unit:
             shown = "" if unit.input == "dimensionless" else unit.input
-            default_text = f"{from_si(default, unit.input, unit.si):g}"
+            default_text = ("-" if default is None
+                            else f"{from_si(default, unit.input, unit.si):g}")
         else:
             shown = ""
             default_text = str(default)

@@ -18,6 +18,7 @@ from pitsim.config import (
     load_vehicle,
 )
 from pitsim.core import engine
+from pitsim.core.control import CHANNELS, InputTables, no_tables
 from pitsim.core.impact import (
     CONSISTENT,
     LINEAR_INCREMENT,
@@ -195,7 +196,7 @@ def _sample_index(time: np.ndarray, interval: float) -> np.ndarray:
 
 def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
     """The core's named inputs for a validated scenario: (ManeuverParams, ImpactCoefficients,
-    ModelOptions, EscParams, DriverParams)."""
+    ModelOptions, EscParams, DriverParams, InputTables)."""
     if scenario.target_impact_offset > target.rear_overhang:
         raise ConfigError(
             f"target_impact_offset = {scenario.target_impact_offset:g} m lies behind the "
@@ -211,15 +212,20 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         target_impact_offset=scenario.target_impact_offset,
         pursuer_impact_offset=scenario.pursuer_impact_offset,
         impact_height=scenario.impact_height, side=1.0 if scenario.side == "right" else -1.0,
-        steering_mode={"continue": engine.STEER_CONTINUE, "hold": engine.STEER_HOLD,
-                       "release": engine.STEER_RELEASE}[scenario.pursuer_steering_after_contact],
+        pursuer_action=PURSUER_ACTIONS[scenario.pursuer_after_contact],
         duration_after_contact=scenario.duration_after_contact, time_step=scenario.time_step,
         separation_distance=scenario.separation_distance,
         max_time_to_contact=scenario.max_time_to_contact, max_contacts=MAX_CONTACTS,
         recontact_duration=scenario.resolved_recontact_duration(),
         recontact_damping_ratio=compliant_damping_ratio(scenario.restitution),
         sliding_speed=0.05, control_period=max(scenario.control_period, scenario.time_step),
-        target_drive_force=target.mass * scenario.target_throttle)
+        target_drive_force=target.mass * scenario.target_throttle,
+        pursuer_speed=scenario.speed if scenario.pursuer_speed is None
+        else scenario.pursuer_speed,
+        pursuer_start_x=math.nan if scenario.pursuer_start_x is None
+        else scenario.pursuer_start_x,
+        reaction_delay=scenario.pursuer_reaction_delay,
+        evade_angle=scenario.pursuer_evade_angle)
     coefficients = ImpactCoefficients(scenario.restitution, scenario.tangential_ratio,
                                       scenario.collision_duration)
     options = ModelOptions(
@@ -232,7 +238,34 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
     esc = load_esc(scenario.esc_file).params() if scenario.target_esc == "on" else NO_ESC
     driver = NO_DRIVER if scenario.target_driver == "none" else \
         load_driver(scenario.target_driver, scenario.driver_file).params()
-    return maneuver, coefficients, options, esc, driver
+    return maneuver, coefficients, options, esc, driver, input_tables(scenario)
+
+
+PURSUER_ACTIONS = {"continue": engine.AFTER_CONTINUE, "hold": engine.AFTER_HOLD,
+                   "release": engine.AFTER_RELEASE, "brake": engine.AFTER_BRAKE,
+                   "evade": engine.AFTER_EVADE}
+
+
+def input_tables(scenario: Scenario) -> InputTables:
+    """Both cars' input tables as the core's arrays (pitsim.core.control.InputTables)."""
+    channels = {}
+    for car in ("target", "pursuer"):
+        table = getattr(scenario, f"{car}_inputs")
+        if table is not None:
+            for column, (time, values) in table.channels().items():
+                name = "steer" if column == "steering_wheel_angle" else column
+                channels[CHANNELS.index(f"{car}_{name}")] = (time, values)
+    if not channels:
+        return no_tables()
+    width = max(len(t) for t, _ in channels.values())
+    time = np.zeros((len(CHANNELS), width))
+    value = np.zeros((len(CHANNELS), width))
+    count = np.zeros(len(CHANNELS), dtype=np.int64)
+    for c, (t, v) in channels.items():
+        time[c, : len(t)] = t
+        value[c, : len(v)] = v
+        count[c] = len(t)
+    return InputTables(time, value, count)
 
 
 def simulate(scenario: Scenario | None = None) -> Result:
@@ -290,7 +323,7 @@ def _check_status(raw, scenario: Scenario) -> None:
     if raw.status == engine.STATUS_TOO_MANY_CONTACTS:
         raise SimulationError(
             f"more than {MAX_CONTACTS} contacts: the cars stay locked together; shorten "
-            f"duration_after_contact or use pursuer_steering_after_contact = 'hold'")
+            f"duration_after_contact or use pursuer_after_contact = 'brake'")
     raise SimulationError(f"the core returned an unknown status {raw.status}")
 
 
@@ -415,8 +448,9 @@ def _cached_vehicle(name: str, label: str) -> Vehicle:
 def simulate_batch(scenarios) -> BatchResult:
     """Run many scenarios in parallel on all cores (numba threads), with the same compiled
     physics and metrics as ``simulate``; no time series are kept."""
-    rows = np.stack([pack_scenario(s) for s in scenarios])
-    return simulate_rows(rows)
+    from pitsim.core.batch import stack_rows
+
+    return simulate_rows(stack_rows([pack_scenario(s) for s in scenarios]))
 
 
 def simulate_rows(rows: np.ndarray) -> BatchResult:

@@ -1,9 +1,92 @@
-"""Control inputs: the pursuer's ramp steering (Eq. 1), the target's driver, and ESC."""
+"""Control inputs: the pursuer's ramp steering (Eq. 1), input tables over time, the target's
+driver, ESC, and the ABS of a braking pursuer."""
 
 from math import atan2, cos, sin
+from typing import NamedTuple
+
+import numpy as np
 
 from pitsim.core._jit import jit
 from pitsim.core.types import GRAVITY
+from pitsim.core.vehicle import wheel_loads
+
+# channels of InputTables: what each car's table gives, as a function of time
+TARGET_STEER = 0  # steering-wheel angle [rad]
+TARGET_BRAKE = 1  # deceleration demand [m/s^2] (brake_pressure_for converts it)
+TARGET_THROTTLE = 2  # traction demand as an acceleration [m/s^2] (drive force = M x this)
+PURSUER_STEER = 3
+PURSUER_BRAKE = 4
+PURSUER_THROTTLE = 5
+N_CHANNELS = 6
+CHANNELS = ("target_steer", "target_brake", "target_throttle", "pursuer_steer",
+            "pursuer_brake", "pursuer_throttle")
+
+ABS_FRICTION_SHARE = 0.9  # an ABS holds each braked wheel at this share of mu_R F_z
+BRAKE_PRESSURE_RATE = 1e8  # [Pa/s] build-up of the pursuer's full braking (1000 bar/s)
+
+
+class InputTables(NamedTuple):
+    """Piecewise-linear inputs of both cars over time: channel c has count[c] points
+    (time[c, :count[c]] [s] ascending, value[c, :count[c]] in the channel's SI unit); a
+    channel with no point is absent. Before its first and after its last point a table holds
+    its end values (np.interp)."""
+
+    time: np.ndarray  # (N_CHANNELS, m)
+    value: np.ndarray  # (N_CHANNELS, m)
+    count: np.ndarray  # (N_CHANNELS,) int64
+
+
+def no_tables() -> InputTables:
+    """InputTables with every channel absent."""
+    return InputTables(np.zeros((N_CHANNELS, 1)), np.zeros((N_CHANNELS, 1)),
+                       np.zeros(N_CHANNELS, dtype=np.int64))
+
+
+@jit
+def has_table(tables, channel):
+    return tables.count[channel] > 0
+
+
+@jit
+def table_value(tables, channel, time):
+    """The value of a table at ``time``, linear between its points; 0 for an absent one."""
+    n = tables.count[channel]
+    if n == 0:
+        return 0.0
+    return np.interp(time, tables.time[channel, :n], tables.value[channel, :n])
+
+
+@jit
+def brake_pressure_for(deceleration, params):
+    """Brake pressure [Pa], the same on all four wheels, whose brake forces add up to
+    M x deceleration [m/s^2] while no wheel reaches mu_R F_z: 4 wheels, torque = gain x p,
+    force = torque / r_w, so p = M a r_w / (2 (gain_front + gain_rear)). A wheel whose force
+    would exceed mu_R F_z locks and slides at that force (vehicle.brake_forces): beyond the
+    friction limit the car decelerates at most at mu_R g."""
+    if deceleration <= 0.0:
+        return 0.0
+    mass = params.mass_rolling + params.mass_nonrolling
+    return mass * deceleration * params.wheel_radius / (
+        2.0 * (params.brake_gain_front + params.brake_gain_rear))
+
+
+@jit
+def abs_pressures(vx, yaw_rate, params, road_friction):
+    """Full braking through an ABS: the pressures (FL, FR, RL, RR) [Pa] that hold each wheel's
+    brake force at ABS_FRICTION_SHARE mu_R F_z, so that no wheel locks and each keeps
+    sqrt(1 - share^2) = 44 % of its friction for side force (the friction ellipse of
+    vehicle.combined_slip_axle_forces). The loads are estimated as an ABS does from the
+    deceleration share mu_R g and the lateral acceleration vx r (vehicle.wheel_loads)."""
+    mass = params.mass_rolling + params.mass_nonrolling
+    share = ABS_FRICTION_SHARE
+    loads = wheel_loads(mass, params.a, params.b, params.cg_height, params.track_width,
+                        -share * road_friction * GRAVITY, vx * yaw_rate)
+    out = [0.0, 0.0, 0.0, 0.0]
+    for i in range(4):
+        gain = params.brake_gain_front if i < 2 else params.brake_gain_rear
+        if gain > 0.0:
+            out[i] = share * road_friction * loads[i] * params.wheel_radius / gain
+    return out[0], out[1], out[2], out[3]
 
 
 @jit

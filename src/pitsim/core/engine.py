@@ -34,11 +34,23 @@ from pitsim.core.contact import (
     to_body_frame,
 )
 from pitsim.core.control import (
+    BRAKE_PRESSURE_RATE,
+    PURSUER_BRAKE,
+    PURSUER_STEER,
+    PURSUER_THROTTLE,
+    TARGET_BRAKE,
+    TARGET_STEER,
+    TARGET_THROTTLE,
+    InputTables,
+    abs_pressures,
+    brake_pressure_for,
     driver_steering,
     esc_pressure_command,
     esc_yaw_moment,
+    has_table,
     ramp_steering,
     rate_limited,
+    table_value,
 )
 from pitsim.core.impact import (
     compliant_contact_force,
@@ -47,7 +59,7 @@ from pitsim.core.impact import (
     planar_effective_mass,
     solve_impact,
 )
-from pitsim.core.types import NO_BRAKING, ContactGeometry, VehicleState
+from pitsim.core.types import GRAVITY, NO_BRAKING, ContactGeometry, VehicleState
 from pitsim.core.vehicle import (
     bicycle_derivatives,
     four_dof_derivatives,
@@ -55,9 +67,11 @@ from pitsim.core.vehicle import (
     quasi_static_roll,
 )
 
-STEER_CONTINUE = 0  # the ramp of Eq. 1 goes on (to the steering lock)
-STEER_HOLD = 1  # the angle reached at the first contact is held
-STEER_RELEASE = 2  # the steering wheel returns to centre at the same rate
+AFTER_CONTINUE = 0  # the ramp of Eq. 1 (or the steering table) goes on
+AFTER_HOLD = 1  # the angle reached at the first contact is held
+AFTER_RELEASE = 2  # the steering wheel returns to centre at steering_rate
+AFTER_BRAKE = 3  # after the reaction delay: full ABS braking, the wheel back to centre
+AFTER_EVADE = 4  # after the reaction delay: full ABS braking, steering away from the target
 
 STATUS_OK = 0
 STATUS_NO_CONTACT = 1  # the pursuer never reached the target
@@ -67,6 +81,7 @@ STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
 CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
+
 
 class ContactRow(NamedTuple):
     """One impulse of the contact table (SI units, body frames; all floats for the array)."""
@@ -123,7 +138,7 @@ COL_DURATION = CONTACT_FIELDS.index("duration")
 class ManeuverParams(NamedTuple):
     """The scenario of one PIT maneuver in SI units (validated by pitsim.config)."""
 
-    speed: float  # both cars before the maneuver [m/s]
+    speed: float  # the target before the maneuver [m/s]
     lateral_clearance: float  # Delta Y between the pursuer's left and the target's right [m]
     steering_rate: float  # k_delta at the steering wheel, towards the target, > 0 [rad/s]
     steer_start: float  # [s]
@@ -131,7 +146,7 @@ class ManeuverParams(NamedTuple):
     pursuer_impact_offset: float  # first contact ahead of the pursuer's front axle [m]
     impact_height: float  # contact height above each car's CG [m]
     side: float  # +1: target's right rear struck, -1: mirrored (left rear)
-    steering_mode: int  # the pursuer after the first contact: STEER_CONTINUE, _HOLD, _RELEASE
+    pursuer_action: int  # the pursuer after the first contact: AFTER_CONTINUE ... AFTER_EVADE
     duration_after_contact: float  # [s]
     time_step: float  # RK4 step [s]
     separation_distance: float  # gap that ends a contact episode [m]
@@ -140,8 +155,12 @@ class ManeuverParams(NamedTuple):
     recontact_duration: float  # duration of an isolated compliant contact [s]
     recontact_damping_ratio: float  # zeta of the compliant contact (impact.compliant_damping_ratio)
     sliding_speed: float  # regularisation of the compliant contact's friction [m/s]
-    control_period: float  # the target's ESC and driver update at this period [s]
+    control_period: float  # the ESC, driver and ABS update at this period [s]
     target_drive_force: float  # traction demand of the target after the first contact [N]
+    pursuer_speed: float  # the pursuer before the maneuver [m/s]
+    pursuer_start_x: float  # pursuer CG ahead of the target CG at t = 0 [m]; NaN: aligned
+    reaction_delay: float  # pursuer: first contact to braking / evading [s]
+    evade_angle: float  # steering-wheel angle of the evasion, away from the target [rad]
 
 
 class RunOutput(NamedTuple):
@@ -165,6 +184,7 @@ class RunOutput(NamedTuple):
 
 @jit
 def _pack(target, pursuer):
+    """The one layout of both cars' states: target then pursuer, VehicleState order."""
     y = np.empty(16)
     for i in range(8):
         y[i] = target[i]
@@ -179,21 +199,133 @@ def _unpack(y):
 
 
 @jit
-def _pursuer_steer(time, scenario, pursuer_params, contact_time):
-    """Road-wheel angle of the pursuer: the ramp of Eq. 1, then held or released after the
-    first contact (contact_time = inf before it is known)."""
-    rate = scenario.side * scenario.steering_rate
+def _toward(value, goal, change):
+    """value moved towards goal by at most change >= 0."""
+    if value > goal:
+        return max(goal, value - change)
+    return min(goal, value + change)
+
+
+@jit
+def _pursuer_plan(time, scenario, params, tables):
+    """The pursuer's road-wheel angle [rad] as planned: its steering table if it has one,
+    else the ramp of Eq. 1 towards the target."""
+    if has_table(tables, PURSUER_STEER):
+        return table_value(tables, PURSUER_STEER, time) / params.steering_ratio
+    return ramp_steering(time, scenario.steer_start, scenario.side * scenario.steering_rate,
+                         params.steering_ratio, params.max_steering_wheel_angle)
+
+
+@jit
+def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time):
+    """Road-wheel angle of the pursuer: the plan (_pursuer_plan), then after the first
+    contact (contact_time = inf before it is known) as ``pursuer_action`` says: continue,
+    hold the angle reached, release it to centre at steering_rate; brake and evade hold it
+    for the reaction delay, then release it (brake) or turn it at steering_rate to
+    evade_angle away from the target (evade)."""
+    action = scenario.pursuer_action
     ratio = pursuer_params.steering_ratio
-    lock = pursuer_params.max_steering_wheel_angle
-    if scenario.steering_mode == STEER_HOLD:
-        return ramp_steering(min(time, contact_time), scenario.steer_start, rate, ratio, lock)
-    if scenario.steering_mode == STEER_RELEASE and time > contact_time:
-        reached = ramp_steering(contact_time, scenario.steer_start, rate, ratio, lock)
-        back = scenario.steering_rate * (time - contact_time) / ratio
-        if reached > 0.0:
-            return max(0.0, reached - back)
-        return min(0.0, reached + back)
-    return ramp_steering(time, scenario.steer_start, rate, ratio, lock)
+    if action == AFTER_HOLD:
+        return _pursuer_plan(min(time, contact_time), scenario, pursuer_params, tables)
+    if action == AFTER_CONTINUE or time <= contact_time:
+        return _pursuer_plan(time, scenario, pursuer_params, tables)
+    reached = _pursuer_plan(contact_time, scenario, pursuer_params, tables)
+    if action == AFTER_RELEASE:
+        return _toward(reached, 0.0, scenario.steering_rate * (time - contact_time) / ratio)
+    react = contact_time + scenario.reaction_delay
+    if time <= react:
+        return reached
+    change = scenario.steering_rate * (time - react) / ratio
+    if action == AFTER_BRAKE:
+        return _toward(reached, 0.0, change)
+    return _toward(reached, -scenario.side * scenario.evade_angle / ratio, change)
+
+
+class Controls(NamedTuple):
+    """The discrete controllers' outputs, held between their updates (control_period)."""
+
+    driver_steer: float  # the target's driver: road-wheel angle [rad] added to its table
+    target_pressures: tuple  # the target's ESC (FL, FR, RL, RR) [Pa]
+    pursuer_pressures: tuple  # the pursuer's ABS braking of brake / evade [Pa]
+
+
+NO_CONTROLS = Controls(0.0, NO_BRAKING, NO_BRAKING)
+
+
+@jit
+def _rate_limited_pressures(previous, command, rate, period):
+    return (rate_limited(previous[0], command[0], rate, period),
+            rate_limited(previous[1], command[1], rate, period),
+            rate_limited(previous[2], command[2], rate, period),
+            rate_limited(previous[3], command[3], rate, period))
+
+
+@jit
+def _update_controls(controls, out, k, t, y, contact_time, scenario, target_params,
+                     pursuer_params, options, esc, driver, tables):
+    """One update of the discrete controllers at time t: the target's driver (on its delayed
+    state) and ESC (on the steering the car gets: table plus driver), and the pursuer's ABS
+    once its reaction delay after the first contact has passed (brake, evade)."""
+    period = scenario.control_period
+    delayed = _delayed_target(out, k, t - driver.reaction_delay)
+    driver_steer = driver_steering(delayed, 0.0, 0.0, controls.driver_steer, target_params,
+                                   driver, period)
+    target, pursuer = _unpack(y)
+    steer = driver_steer
+    if has_table(tables, TARGET_STEER):
+        steer += table_value(tables, TARGET_STEER, t) / target_params.steering_ratio
+    moment = esc_yaw_moment(target.vx, target.vy, target.yaw_rate, steer, target_params, esc,
+                            options.road_friction)
+    command = esc_pressure_command(moment, target.yaw_rate, target_params, esc)
+    target_pressures = _rate_limited_pressures(controls.target_pressures, command,
+                                               esc.pressure_rate, period)
+    pursuer_pressures = controls.pursuer_pressures
+    if (scenario.pursuer_action == AFTER_BRAKE or scenario.pursuer_action == AFTER_EVADE) \
+            and t >= contact_time + scenario.reaction_delay - 1e-12:
+        full = abs_pressures(pursuer.vx, pursuer.yaw_rate, pursuer_params,
+                             options.road_friction)
+        pursuer_pressures = _rate_limited_pressures(pursuer_pressures, full,
+                                                    BRAKE_PRESSURE_RATE, period)
+    return Controls(driver_steer, target_pressures, pursuer_pressures)
+
+
+@jit
+def _with_table_brake(pressures, tables, channel, time, params):
+    """Controller pressures plus the table's deceleration demand on all four wheels."""
+    if not has_table(tables, channel):
+        return pressures
+    p = brake_pressure_for(table_value(tables, channel, time), params)
+    return (pressures[0] + p, pressures[1] + p, pressures[2] + p, pressures[3] + p)
+
+
+@jit
+def _table_drive(tables, channel, time, params):
+    """Traction demand [N] of a throttle table: M x the demanded acceleration."""
+    if not has_table(tables, channel):
+        return 0.0
+    return (params.mass_rolling + params.mass_nonrolling) * max(
+        0.0, table_value(tables, channel, time))
+
+
+@jit
+def _car_inputs(time, controls, scenario, target_params, pursuer_params, tables,
+                contact_time):
+    """Both cars' inputs at a time after the first contact, in the documented order: the
+    tables (continuous in time) plus the discrete controllers' held outputs. Returns
+    (target steer [rad], target pressures, target drive [N], pursuer steer, its pressures,
+    its drive)."""
+    target_steer = controls.driver_steer
+    if has_table(tables, TARGET_STEER):
+        target_steer += table_value(tables, TARGET_STEER, time) / target_params.steering_ratio
+    target_pressures = _with_table_brake(controls.target_pressures, tables, TARGET_BRAKE, time,
+                                         target_params)
+    target_drive = scenario.target_drive_force + _table_drive(tables, TARGET_THROTTLE, time,
+                                                              target_params)
+    pursuer_pressures = _with_table_brake(controls.pursuer_pressures, tables, PURSUER_BRAKE,
+                                          time, pursuer_params)
+    return (target_steer, target_pressures, target_drive,
+            _pursuer_steer(time, scenario, pursuer_params, tables, contact_time),
+            pursuer_pressures, _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
 
 
 NEAR_GAP = 0.5  # [m], beyond this the recorded gap is a lower bound (bounding circles or axes)
@@ -275,9 +407,10 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 
 @jit
 def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, target_params,
-                      pursuer_params, options, contact_time, target_steer, pressures):
+                      pursuer_params, options, contact_time, controls, tables):
     """Both cars' 4-DOF derivatives (VehicleStates); crush < 0: no contact in this step."""
-    steer = _pursuer_steer(time, scenario, pursuer_params, contact_time)
+    target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = _car_inputs(
+        time, controls, scenario, target_params, pursuer_params, tables, contact_time)
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
         fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
@@ -295,11 +428,11 @@ def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, targ
         f2x = -(c2 * fx + s2 * fy)
         f2y = -(-s2 * fx + c2 * fy)
         x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
-    d1 = four_dof_derivatives(target, target_steer, pressures, scenario.target_drive_force, f1x,
-                              f1y, x1, y1, scenario.impact_height, target_params,
-                              options.road_friction, options.slip_model)
-    d2 = four_dof_derivatives(pursuer, steer, NO_BRAKING, 0.0, f2x, f2y, x2, y2,
-                              scenario.impact_height, pursuer_params, options.road_friction,
+    d1 = four_dof_derivatives(target, target_steer, pressures, drive, f1x, f1y, x1, y1,
+                              scenario.impact_height, target_params, options.road_friction,
+                              options.slip_model)
+    d2 = four_dof_derivatives(pursuer, steer, pursuer_pressures, pursuer_drive, f2x, f2y, x2,
+                              y2, scenario.impact_height, pursuer_params, options.road_friction,
                               options.slip_model)
     return d1, d2
 
@@ -330,41 +463,85 @@ def _rk4_sum(s, k1, k2, k3, k4, h):
 
 @jit
 def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_params, options,
-              contact_time, target_steer, pressures):
+              contact_time, controls, tables):
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; the
-    target's steering and brake pressures are held over the step (discrete controllers)."""
+    controllers' outputs are held over the step, the tables follow time."""
     t0, p0 = _unpack(y)
     a1, b1 = _pair_derivatives(t0, p0, time, crush, scenario, coefficients, target_params,
-                               pursuer_params, options, contact_time, target_steer, pressures)
+                               pursuer_params, options, contact_time, controls, tables)
     a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), time + 0.5 * h,
                                crush, scenario, coefficients, target_params, pursuer_params,
-                               options, contact_time, target_steer, pressures)
+                               options, contact_time, controls, tables)
     a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), time + 0.5 * h,
                                crush, scenario, coefficients, target_params, pursuer_params,
-                               options, contact_time, target_steer, pressures)
+                               options, contact_time, controls, tables)
     a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), time + h, crush, scenario,
                                coefficients, target_params, pursuer_params, options, contact_time,
-                               target_steer, pressures)
+                               controls, tables)
     return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
 
 
-@jit
-def _bicycle_state_derivatives(z, time, scenario, params, options):
-    """z = (X, Y, heading, vy, yaw_rate) of the pursuer at constant vx = speed."""
-    steer = _pursuer_steer(time, scenario, params, inf)
-    dvy, dr = bicycle_derivatives(scenario.speed, z[3], z[4], steer, params,
-                                  options.road_friction, options.slip_model)
-    dX, dY, dpsi = pose_rates(z[2], scenario.speed, z[3], z[4])
-    return np.array([dX, dY, dpsi, dvy, dr])
+# --- 1. pre-impact: both cars on the bicycle model -------------------------------------------
+# A car before the contact is z = (X, Y, heading, vy, yaw_rate, vx): the paper's 2-DOF model
+# at the speed vx, which changes only at the acceleration its tables demand (throttle minus
+# brake, at most mu_R g: the 2-DOF model has no wheel loads).
 
 
 @jit
-def _bicycle_rk4(z, time, h, scenario, params, options):
-    k1 = _bicycle_state_derivatives(z, time, scenario, params, options)
-    k2 = _bicycle_state_derivatives(z + 0.5 * h * k1, time + 0.5 * h, scenario, params, options)
-    k3 = _bicycle_state_derivatives(z + 0.5 * h * k2, time + 0.5 * h, scenario, params, options)
-    k4 = _bicycle_state_derivatives(z + h * k3, time + h, scenario, params, options)
+def _bicycle_inputs(z, time, car, scenario, params, options, tables):
+    """(road-wheel angle [rad], longitudinal acceleration [m/s^2]) of one car before the
+    contact; car 0 is the target (its steering table or straight), 1 the pursuer."""
+    first = TARGET_STEER if car == 0 else PURSUER_STEER
+    if car == 0:
+        steer = table_value(tables, TARGET_STEER, time) / params.steering_ratio
+    else:
+        steer = _pursuer_steer(time, scenario, params, tables, inf)
+    accel = 0.0
+    if has_table(tables, first + 1) or has_table(tables, first + 2):
+        limit = options.road_friction * GRAVITY
+        accel = max(-limit, min(limit, table_value(tables, first + 2, time)
+                                - table_value(tables, first + 1, time)))
+        if z[5] <= 0.0 and accel < 0.0:
+            accel = 0.0  # brakes stop a car, they do not reverse it
+    return steer, accel
+
+
+@jit
+def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
+    steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
+    dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
+                                  options.slip_model)
+    dX, dY, dpsi = pose_rates(z[2], z[5], z[3], z[4])
+    return np.array([dX, dY, dpsi, dvy, dr, accel])
+
+
+@jit
+def _bicycle_rk4(z, time, h, car, scenario, params, options, tables):
+    k1 = _bicycle_state_derivatives(z, time, car, scenario, params, options, tables)
+    k2 = _bicycle_state_derivatives(z + 0.5 * h * k1, time + 0.5 * h, car, scenario, params,
+                                    options, tables)
+    k3 = _bicycle_state_derivatives(z + 0.5 * h * k2, time + 0.5 * h, car, scenario, params,
+                                    options, tables)
+    k4 = _bicycle_state_derivatives(z + h * k3, time + h, car, scenario, params, options,
+                                    tables)
     return z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@jit
+def _target_moves(tables):
+    """Whether the target's tables change its straight, constant-speed path before contact."""
+    return has_table(tables, TARGET_STEER) or has_table(tables, TARGET_BRAKE) \
+        or has_table(tables, TARGET_THROTTLE)
+
+
+@jit
+def _target_before(zt, time, h, scenario, target_params, options, tables):
+    """The target h after ``time``: straight at its speed (exactly), or its bicycle model."""
+    if _target_moves(tables):
+        return _bicycle_rk4(zt, time, h, 0, scenario, target_params, options, tables)
+    z = zt.copy()
+    z[0] = scenario.speed * (time + h)
+    return z
 
 
 @jit
@@ -372,8 +549,7 @@ def _clearance(z, scenario, target_params, pursuer_params):
     """Eq. 2 for the pursuer's state z, mirrored for side = -1."""
     d, xi = corner_geometry(pursuer_params.a + pursuer_params.front_overhang,
                             pursuer_params.half_width)
-    start_y = -scenario.side * (target_params.half_width + scenario.lateral_clearance
-                                + pursuer_params.half_width)
+    start_y = _start_y(scenario, target_params, pursuer_params)
     return clearance_eq2(scenario.lateral_clearance, pursuer_params.half_width,
                          scenario.side * (z[1] - start_y), scenario.side * z[2], d, xi)
 
@@ -396,9 +572,10 @@ def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures,
     out.drive_force[k] = drive
     for i in range(4):
         out.brake_pressure[k, i] = pressures[i]
+    target, pursuer = _unpack(y)
     for i in range(8):
-        out.target[k, i] = y[i]
-        out.pursuer[k, i] = y[8 + i]
+        out.target[k, i] = target[i]
+        out.pursuer[k, i] = pursuer[i]
     out.target_steer[k] = steer_target
     out.pursuer_steer[k] = steer_pursuer
     out.gap[k] = gap
@@ -437,41 +614,77 @@ def _geometric_contact(y, px, py, nx, ny, impact_height):
 
 
 @jit
-def _find_first_contact(scenario, target_params, pursuer_params, options, pre_t, pre_z):
-    """Pre-impact stage: integrate the pursuer's bicycle model until Eq. 2 reaches zero.
+def _bicycle_state(z, steer, params, options, shift):
+    """The VehicleState of a bicycle-model state z moved by ``shift`` along X, with the
+    quasi-static roll of its lateral acceleration (quasi_static_roll)."""
+    dvy, _ = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
+                                 options.slip_model)
+    roll = quasi_static_roll(dvy + z[5] * z[4], params)
+    return VehicleState(z[0] + shift, z[1], z[2], z[5], z[3], z[4], 0.0, roll)
 
-    Fills pre_t, pre_z; returns (found, number of samples)."""
+
+@jit
+def _contact_function(zt, zp, outline, scenario, target_params, pursuer_params):
+    """The function whose zero is the first contact: the clearance of Eq. 2 (the paper's
+    set-up: the target straight on Y = 0, the pursuer aligned), or the gap of the outlines
+    (the pursuer's start given, or the target steering before the contact)."""
+    if not outline:
+        return _clearance(zp, scenario, target_params, pursuer_params)
+    y = _pack(VehicleState(zt[0], zt[1], zt[2], zt[5], zt[3], zt[4], 0.0, 0.0),
+              VehicleState(zp[0], zp[1], zp[2], zp[5], zp[3], zp[4], 0.0, 0.0))
+    gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
+    return gap
+
+
+@jit
+def _find_first_contact(scenario, target_params, pursuer_params, options, tables, outline,
+                        pre_t, pre_zt, pre_zp):
+    """Integrate both cars' bicycle models until the contact function reaches zero (located
+    by bisection inside the RK4 step). pre_zt[0], pre_zp[0] hold the start; fills pre_t,
+    pre_zt, pre_zp; returns (found, number of samples)."""
     dt = scenario.time_step
-    z = pre_z[0].copy()
     t = 0.0
     k = 0
-    # before steer_start both cars drive straight: the state is known exactly
-    while t + dt <= scenario.steer_start and k < len(pre_t) - 2:
+    # before steer_start, without tables, both cars drive straight: the state is exact
+    exact = not _target_moves(tables) and not (has_table(tables, PURSUER_STEER)
+                                               or has_table(tables, PURSUER_BRAKE)
+                                               or has_table(tables, PURSUER_THROTTLE))
+    while exact and t + dt <= scenario.steer_start and k < len(pre_t) - 2:
         t += dt
         k += 1
-        pre_z[k] = z
-        pre_z[k, 0] = scenario.speed * t
+        pre_zp[k] = pre_zp[0]
+        pre_zp[k, 0] = pre_zp[0, 0] + scenario.pursuer_speed * t
+        pre_zt[k] = pre_zt[0]
+        pre_zt[k, 0] = scenario.speed * t
         pre_t[k] = t
-    z = pre_z[k].copy()
+    zp = pre_zp[k].copy()
+    zt = pre_zt[k].copy()
     t_limit = scenario.steer_start + scenario.max_time_to_contact
     while t < t_limit and k < len(pre_t) - 2:
-        z_new = _bicycle_rk4(z, t, dt, scenario, pursuer_params, options)
+        zp_new = _bicycle_rk4(zp, t, dt, 1, scenario, pursuer_params, options, tables)
+        zt_new = _target_before(zt, t, dt, scenario, target_params, options, tables)
         h = dt
-        hit = _clearance(z_new, scenario, target_params, pursuer_params) <= 0.0
+        hit = _contact_function(zt_new, zp_new, outline, scenario, target_params,
+                                pursuer_params) <= 0.0
         if hit:
             lo = 0.0
             while h - lo > EVENT_TIME_TOLERANCE:
                 mid = 0.5 * (lo + h)
-                z_mid = _bicycle_rk4(z, t, mid, scenario, pursuer_params, options)
-                if _clearance(z_mid, scenario, target_params, pursuer_params) <= 0.0:
+                zp_mid = _bicycle_rk4(zp, t, mid, 1, scenario, pursuer_params, options, tables)
+                zt_mid = _target_before(zt, t, mid, scenario, target_params, options, tables)
+                if _contact_function(zt_mid, zp_mid, outline, scenario, target_params,
+                                     pursuer_params) <= 0.0:
                     h = mid
                 else:
                     lo = mid
-            z_new = _bicycle_rk4(z, t, h, scenario, pursuer_params, options)
-        z = z_new
+            zp_new = _bicycle_rk4(zp, t, h, 1, scenario, pursuer_params, options, tables)
+            zt_new = _target_before(zt, t, h, scenario, target_params, options, tables)
+        zp = zp_new
+        zt = zt_new
         t += h
         k += 1
-        pre_z[k] = z
+        pre_zp[k] = zp
+        pre_zt[k] = zt
         pre_t[k] = t
         if hit:
             return True, k + 1
@@ -479,71 +692,130 @@ def _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
 
 
 @jit
-def run_maneuver(scenario, coefficients, target_params, pursuer_params, options, esc, driver):
-    """Simulate one PIT maneuver; returns a RunOutput (see the module docstring).
-
-    esc: EscParams of the target; driver: DriverParams of the target after the contact.
-    """
-    dt = scenario.time_step
-    side = scenario.side
-    speed = scenario.speed
-    n_max = int((scenario.steer_start + scenario.max_time_to_contact
-                 + scenario.duration_after_contact + coefficients.duration) / dt) + 16
-    contacts = np.zeros((scenario.max_contacts, len(CONTACT_FIELDS)))
-    # np.empty: rows are written before they are read, and untouched pages cost nothing
-    out = RunOutput(STATUS_OK, 0, 0, np.nan, np.empty(n_max), np.empty((n_max, 8)),
-                    np.empty((n_max, 8)), np.empty(n_max), np.empty(n_max), np.empty(n_max),
-                    np.empty(n_max), np.empty((n_max, 4)), contacts, np.empty(n_max))
-
-    # --- 1. pre-impact: the pursuer on the bicycle model, the target straight ------------
-    start_y = -side * (target_params.half_width + scenario.lateral_clearance
-                       + pursuer_params.half_width)
+def _aligned_start(scenario, target_params, pursuer_params, options, tables, n_max):
+    """Where the pursuer starts (X of its CG, target's at 0) so that the two impact points
+    (target_impact_offset, pursuer_impact_offset) meet at the first contact of Eq. 2, with
+    the target's steering table left out; NaN if it never reaches the target."""
     pre_t = np.empty(n_max)
-    pre_z = np.empty((n_max, 5))
-    pre_t[0] = 0.0
-    pre_z[0] = 0.0
-    pre_z[0, 1] = start_y
-    found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options, pre_t,
-                                       pre_z)
+    pre_zt = np.zeros((n_max, 6))
+    pre_zp = np.zeros((n_max, 6))
+    pre_zt[0, 5] = scenario.speed
+    pre_zp[0, 1] = _start_y(scenario, target_params, pursuer_params)
+    pre_zp[0, 5] = scenario.pursuer_speed
+    count = tables.count.copy()
+    count[TARGET_STEER] = 0
+    found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options,
+                                       InputTables(tables.time, tables.value, count), False,
+                                       pre_t, pre_zt, pre_zp)
     if not found:
-        return _finish(out, STATUS_NO_CONTACT, 0, 0, np.nan)
-    t_first = pre_t[n_pre - 1]
+        return np.nan
+    return _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario, target_params,
+                            pursuer_params)
 
-    # Align the cars longitudinally: the two impact points meet at the first contact.
+
+@jit
+def _start_y(scenario, target_params, pursuer_params):
+    """The pursuer's start Y [m]: lateral_clearance beside the target's struck side."""
+    return -scenario.side * (target_params.half_width + scenario.lateral_clearance
+                             + pursuer_params.half_width)
+
+
+@jit
+def _alignment_shift(zt, zp, scenario, target_params, pursuer_params):
+    """The shift along X that makes the pursuer's impact point meet the target's at the
+    first contact (the paper's set-up: both points given by the impact offsets)."""
     target_point_x = -(target_params.b + scenario.target_impact_offset)
     pursuer_point_x = pursuer_params.a + scenario.pursuer_impact_offset
-    pursuer_point_y = side * pursuer_params.half_width
-    z = pre_z[n_pre - 1]
-    psi = z[2]
-    pursuer_point_X = z[0] + cos(psi) * pursuer_point_x - sin(psi) * pursuer_point_y
-    shift = speed * t_first + target_point_x - pursuer_point_X
+    pursuer_point_y = scenario.side * pursuer_params.half_width
+    psi = zp[2]
+    pursuer_point_X = zp[0] + cos(psi) * pursuer_point_x - sin(psi) * pursuer_point_y
+    return zt[0] + target_point_x - pursuer_point_X
 
-    contact_time = t_first
+
+@jit
+def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n_max):
+    """Stage 1: both cars from the start to the first contact, recorded into ``out``.
+
+    Returns (status, last sample k, t_first, packed state at contact, ContactGeometry,
+    closing speed [m/s])."""
+    side = scenario.side
+    outline = isfinite(scenario.pursuer_start_x) or has_table(tables, TARGET_STEER)
+    x0 = scenario.pursuer_start_x
+    if outline and not isfinite(x0):
+        x0 = _aligned_start(scenario, target_params, pursuer_params, options, tables, n_max)
+    if not outline:
+        x0 = 0.0
+    geometry = ContactGeometry(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     y = np.zeros(16)
+    if not isfinite(x0):
+        return STATUS_NO_CONTACT, 0, np.nan, y, geometry, 0.0
+    pre_t = np.empty(n_max)
+    pre_zt = np.zeros((n_max, 6))
+    pre_zp = np.zeros((n_max, 6))
+    pre_t[0] = 0.0
+    pre_zt[0, 5] = scenario.speed
+    pre_zp[0, 0] = x0
+    pre_zp[0, 1] = _start_y(scenario, target_params, pursuer_params)
+    pre_zp[0, 5] = scenario.pursuer_speed
+    found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options,
+                                       tables, outline, pre_t, pre_zt, pre_zp)
+    if not found:
+        return STATUS_NO_CONTACT, 0, np.nan, y, geometry, 0.0
+    t_first = pre_t[n_pre - 1]
+    shift = 0.0
+    if not outline:
+        shift = _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario,
+                                 target_params, pursuer_params)
     for i in range(n_pre):
-        zi = pre_z[i]
         ti = pre_t[i]
-        steer = _pursuer_steer(ti, scenario, pursuer_params, contact_time)
-        dvy, _ = bicycle_derivatives(speed, zi[3], zi[4], steer, pursuer_params,
-                                     options.road_friction, options.slip_model)
-        roll = quasi_static_roll(dvy + speed * zi[4], pursuer_params)
-        y = _pack(VehicleState(speed * ti, 0.0, 0.0, speed, 0.0, 0.0, 0.0, 0.0),
-                  VehicleState(zi[0] + shift, zi[1], zi[2], speed, zi[3], zi[4], 0.0, roll))
+        steer = _pursuer_steer(ti, scenario, pursuer_params, tables, t_first)
+        target_steer = _target_table_steer(tables, ti, target_params)
+        y = _pack(_bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0),
+                  _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift))
         gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
-        _record(out, i, ti, y, 0.0, steer, gap, 0.0, NO_BRAKING, 0.0)
-    k = n_pre - 1
-    t = t_first
-
-    # --- 2. the first contact: the collision model (Eqs. 7-14) ---------------------------
-    geometry = ContactGeometry(target_point_x, -side * target_params.half_width,
-                               scenario.impact_height, pursuer_point_x, pursuer_point_y,
-                               scenario.impact_height, side * 0.5 * pi, psi)
+        _record(out, i, ti, y, target_steer, steer, gap, 0.0, NO_BRAKING, 0.0)
     target, pursuer = _unpack(y)
+    if outline:
+        _, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
+        geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
+        closing, _ = _relative_point_velocity(y, px, py, nx, ny)
+        return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
+    target_point_x = -(target_params.b + scenario.target_impact_offset)
+    geometry = ContactGeometry(target_point_x, -side * target_params.half_width,
+                               scenario.impact_height,
+                               pursuer_params.a + scenario.pursuer_impact_offset,
+                               side * pursuer_params.half_width, scenario.impact_height,
+                               side * 0.5 * pi, pursuer.heading)
     closing, _ = _relative_point_velocity(y, target.X + target_point_x,
-                                          target.Y - side * target_params.half_width,
-                                          0.0, side)
-    steering = (0.0, 0.0, _pursuer_steer(t, scenario, pursuer_params, contact_time),
-                _pursuer_steer(t + coefficients.duration, scenario, pursuer_params, contact_time))
+                                          target.Y - side * target_params.half_width, 0.0, side)
+    return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
+
+
+@jit
+def _target_table_steer(tables, time, params):
+    """The target's road-wheel angle from its steering table [rad] (0 without one)."""
+    if not has_table(tables, TARGET_STEER):
+        return 0.0
+    return table_value(tables, TARGET_STEER, time) / params.steering_ratio
+
+
+# --- 2. the first contact: the collision model (Eqs. 7-14) ---------------------------------
+
+@jit
+def _first_collision(out, contacts, k, t, y, geometry, closing, scenario, coefficients,
+                     target_params, pursuer_params, options, tables):
+    """Stage 2: the collision model takes the states from the contact instant t to the end
+    of the window (poses by the trapezoid rule); the samples inside the window are linear in
+    time with the half-sine force. Returns (status, k, t, y, crush [m], gap [m])."""
+    dt = scenario.time_step
+    n_max = len(out.time)
+    contact_time = t
+    target, pursuer = _unpack(y)
+    steering = (_target_table_steer(tables, t, target_params),
+                _target_table_steer(tables, t + coefficients.duration, target_params),
+                _pursuer_steer(t, scenario, pursuer_params, tables, contact_time),
+                _pursuer_steer(t + coefficients.duration, scenario, pursuer_params, tables,
+                               contact_time))
     res = solve_impact(target, pursuer, geometry, coefficients, steering, target_params,
                        pursuer_params, options)
     duration = coefficients.duration
@@ -559,42 +831,120 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
                    res.pursuer_impulse_x, res.pursuer_impulse_y, target, t_post, pursuer,
                    p_post, res.iterations, res.residual, duration, MODEL_COLLISION, peak)
     if not res.converged:
-        return _finish(out, STATUS_NOT_CONVERGED, k + 1, 1, t_first)
+        return STATUS_NOT_CONVERGED, k, t, y, 0.0, 0.0
     y_post = _pack(t_post, p_post)
-    # samples inside the window: states linear in time, force the half-sine pulse
     j = 1
     while j * dt < duration - 1e-12 and k < n_max - 3:
         yj = y + (y_post - y) * (j * dt / duration)
         gap, _, _, _, _ = _outline_contact_of(yj, target_params, pursuer_params)
         k += 1
-        _record(out, k, t + j * dt, yj, 0.0,
-                _pursuer_steer(t + j * dt, scenario, pursuer_params, contact_time), gap,
+        tj = t + j * dt
+        _record(out, k, tj, yj, _target_table_steer(tables, tj, target_params),
+                _pursuer_steer(tj, scenario, pursuer_params, tables, contact_time), gap,
                 half_sine_force(normal_impulse, duration, j * dt), NO_BRAKING, 0.0)
         j += 1
     t = t + duration
-    y = y_post
-    gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
+    gap, _, _, _, _ = _outline_contact_of(y_post, target_params, pursuer_params)
     k += 1
-    _record(out, k, t, y, 0.0, _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, 0.0,
+    _record(out, k, t, y_post, _target_table_steer(tables, t, target_params),
+            _pursuer_steer(t, scenario, pursuer_params, tables, contact_time), gap, 0.0,
             NO_BRAKING, scenario.target_drive_force)
-    crush = max(0.0, -gap)
+    return STATUS_OK, k, t, y_post, max(0.0, -gap), gap
 
-    # --- 3. post-impact: 4-DOF models with compliant successive contacts -----------------
+
+# --- 3. post-impact: 4-DOF models with compliant successive contacts -----------------------
+
+class EpisodeTracker(NamedTuple):
+    """The compliant contact in progress, and the count of impulses and episodes."""
+
+    n_contacts: int  # impulses written to the contact table
+    episode: int
+    separated: bool  # the outlines were apart by separation_distance since the last impulse
+    active: bool  # a compliant contact force acts
+    start_time: float  # [s]
+    start_closing: float  # [m/s]
+    impulse_X: float  # on the target so far, global frame [N s]
+    impulse_Y: float
+    peak: float  # [N]
+    force_x: float  # force of the last substep, for the trapezoid rule [N]
+    force_y: float
+    start_y: np.ndarray  # packed state at the start
+    peak_geometry: ContactGeometry
+    peak_headings: tuple  # (target, pursuer) headings at the peak force [rad]
+
+
+@jit
+def _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force, crush, t_end, scenario):
+    """Advance the tracker by one substep ending at t (force: the _compliant_force result at
+    y). A contact starts when the force appears (its onset located inside the substep) and
+    ends when the force vanishes or the run ends; it is then written to the contact table.
+    Returns (tracker, status)."""
+    fx, fy, fn, px, py, nx, ny, gap, vn = force
+    n_contacts = tr.n_contacts
+    episode = tr.episode
+    separated = tr.separated
+    active = tr.active
+    start_time = tr.start_time
+    start_closing = tr.start_closing
+    impulse_X = tr.impulse_X
+    impulse_Y = tr.impulse_Y
+    peak = tr.peak
+    start_y = tr.start_y
+    peak_geometry = tr.peak_geometry
+    peak_headings = tr.peak_headings
+    if gap + crush > scenario.separation_distance:
+        separated = True
+    if fn > 0.0 and not active:
+        if n_contacts >= scenario.max_contacts:
+            return tr, STATUS_TOO_MANY_CONTACTS
+        if separated:
+            episode += 1
+            separated = False
+        active = True
+        # the onset inside the substep, where the penetration beyond the crush crosses zero
+        # (linear between the two samples): independent of the step
+        before = -gap_before - crush
+        after = -gap - crush
+        ramp = hs
+        if before < 0.0 < after:
+            ramp = hs * after / (after - before)
+        start_time = t - ramp
+        start_y = y_before
+        start_closing = vn
+        impulse_X = 0.5 * ramp * fx
+        impulse_Y = 0.5 * ramp * fy
+        peak = 0.0
+    elif active:
+        impulse_X += 0.5 * hs * (tr.force_x + fx)
+        impulse_Y += 0.5 * hs * (tr.force_y + fy)
+    if active and fn > peak:
+        peak = fn
+        peak_geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
+        target, pursuer = _unpack(y)
+        peak_headings = (target.heading, pursuer.heading)
+    if active and (fn <= 0.0 or t >= t_end - 1e-12):
+        active = False
+        _close_compliant(contacts, n_contacts, start_time, episode, peak_geometry,
+                         start_closing, impulse_X, impulse_Y, start_y, y, t - start_time, peak,
+                         peak_headings)
+        n_contacts += 1
+    return EpisodeTracker(n_contacts, episode, separated, active, start_time, start_closing,
+                          impulse_X, impulse_Y, peak, fx, fy, start_y, peak_geometry,
+                          peak_headings), STATUS_OK
+
+
+@jit
+def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario,
+                 coefficients, target_params, pursuer_params, options, esc, driver, tables):
+    """Stage 3: both cars on the 4-DOF model by RK4 until duration_after_contact, the
+    controllers updated every control_period, successive contacts through the compliant
+    force (RK4 substeps while one is possible). Returns (status, k, n_contacts)."""
+    dt = scenario.time_step
+    n_max = len(out.time)
     t_end = t_first + scenario.duration_after_contact
-    n_contacts = 1
-    episode = 0
-    separated = False
-    active = False
-    force_prev_x = force_prev_y = 0.0
-    impulse_X = impulse_Y = 0.0
-    peak = 0.0
-    start_time = 0.0
-    start_closing = 0.0
-    start_y = y.copy()
-    peak_geometry = geometry
-    peak_headings = (0.0, 0.0)
-    target_steer = 0.0
-    pressures = NO_BRAKING
+    tr = EpisodeTracker(1, 0, False, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, y.copy(),
+                        geometry, (0.0, 0.0))
+    controls = NO_CONTROLS
     gap_now = gap
     next_control = t
     while t < t_end - 1e-12 and k < n_max - 2:
@@ -604,21 +954,11 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
         if gap_now + crush > 2.0 * h * _closing_speed_bound(y, target_params, pursuer_params) \
                 + 1e-3:
             step_crush = -1.0
-        # the target's driver and ESC: discrete controllers at control_period, held between
         if t >= next_control - 1e-12:
-            period = scenario.control_period
-            next_control += period
-            delayed = _delayed_target(out, k, t - driver.reaction_delay)
-            target_steer = driver_steering(delayed, 0.0, 0.0, target_steer, target_params,
-                                           driver, period)
-            target, _ = _unpack(y)
-            moment = esc_yaw_moment(target.vx, target.vy, target.yaw_rate, target_steer,
-                                    target_params, esc, options.road_friction)
-            command = esc_pressure_command(moment, target.yaw_rate, target_params, esc)
-            pressures = (rate_limited(pressures[0], command[0], esc.pressure_rate, period),
-                         rate_limited(pressures[1], command[1], esc.pressure_rate, period),
-                         rate_limited(pressures[2], command[2], esc.pressure_rate, period),
-                         rate_limited(pressures[3], command[3], esc.pressure_rate, period))
+            next_control += scenario.control_period
+            controls = _update_controls(controls, out, k, t, y, t_first, scenario,
+                                        target_params, pursuer_params, options, esc, driver,
+                                        tables)
         # while a contact force is possible, RK4 substeps resolve the compliant contact
         # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
         # left to a few steps of 2.5 ms); the state is recorded once per step
@@ -633,56 +973,56 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
             y_before = y
             gap_before = gap
             y = _pair_rk4(y, t, hs, step_crush, scenario, coefficients, target_params,
-                          pursuer_params, options, contact_time, target_steer, pressures)
+                          pursuer_params, options, t_first, controls, tables)
             t = t + hs
             for i in range(16):
                 if not isfinite(y[i]):
-                    return _finish(out, STATUS_NOT_FINITE, k + 1, n_contacts, t_first)
-            fx, fy, fn, px, py, nx, ny, gap, vn = _compliant_force(
-                y, crush, scenario, coefficients, target_params, pursuer_params)
-            if gap + crush > scenario.separation_distance:
-                separated = True
-            if fn > 0.0 and not active:
-                if n_contacts >= scenario.max_contacts:
-                    return _finish(out, STATUS_TOO_MANY_CONTACTS, k + 1, n_contacts, t_first)
-                if separated:
-                    episode += 1
-                    separated = False
-                active = True
-                # the onset inside the substep, where the penetration beyond the crush
-                # crosses zero (linear between the two samples): independent of the step
-                before = -gap_before - crush
-                after = -gap - crush
-                ramp = hs
-                if before < 0.0 < after:
-                    ramp = hs * after / (after - before)
-                start_time = t - ramp
-                start_y = y_before
-                start_closing = vn
-                impulse_X = 0.5 * ramp * fx
-                impulse_Y = 0.5 * ramp * fy
-                peak = 0.0
-            elif active:
-                impulse_X += 0.5 * hs * (force_prev_x + fx)
-                impulse_Y += 0.5 * hs * (force_prev_y + fy)
-            if active and fn > peak:
-                peak = fn
-                peak_geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
-                peak_headings = (y[2], y[10])
-            if active and (fn <= 0.0 or t >= t_end - 1e-12):
-                active = False
-                _close_compliant(contacts, n_contacts, start_time, episode, peak_geometry,
-                                 start_closing, impulse_X, impulse_Y, start_y, y,
-                                 t - start_time, peak, peak_headings)
-                n_contacts += 1
-            force_prev_x = fx
-            force_prev_y = fy
+                    return STATUS_NOT_FINITE, k, tr.n_contacts
+            force = _compliant_force(y, crush, scenario, coefficients, target_params,
+                                     pursuer_params)
+            fn = force[2]
+            gap = force[7]
+            tr, status = _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force,
+                                        crush, t_end, scenario)
+            if status != STATUS_OK:
+                return status, k, tr.n_contacts
         gap_now = gap
         k += 1
-        _record(out, k, t, y, target_steer,
-                _pursuer_steer(t, scenario, pursuer_params, contact_time), gap, fn, pressures,
-                scenario.target_drive_force)
-    return _finish(out, STATUS_OK, k + 1, n_contacts, t_first)
+        target_steer, pressures, drive, steer, _, _ = _car_inputs(
+            t, controls, scenario, target_params, pursuer_params, tables, t_first)
+        _record(out, k, t, y, target_steer, steer, gap, fn, pressures, drive)
+    return STATUS_OK, k, tr.n_contacts
+
+
+@jit
+def run_maneuver(scenario, coefficients, target_params, pursuer_params, options, esc, driver,
+                 tables):
+    """Simulate one PIT maneuver; returns a RunOutput (see the module docstring).
+
+    esc: EscParams of the target; driver: DriverParams of the target after the contact;
+    tables: InputTables of both cars (pitsim.core.control).
+    """
+    n_max = int((scenario.steer_start + scenario.max_time_to_contact
+                 + scenario.duration_after_contact + coefficients.duration)
+                / scenario.time_step) + 16
+    contacts = np.zeros((scenario.max_contacts, len(CONTACT_FIELDS)))
+    # np.empty: rows are written before they are read, and untouched pages cost nothing
+    out = RunOutput(STATUS_OK, 0, 0, np.nan, np.empty(n_max), np.empty((n_max, 8)),
+                    np.empty((n_max, 8)), np.empty(n_max), np.empty(n_max), np.empty(n_max),
+                    np.empty(n_max), np.empty((n_max, 4)), contacts, np.empty(n_max))
+    status, k, t_first, y, geometry, closing = _pre_impact(
+        out, scenario, target_params, pursuer_params, options, tables, n_max)
+    if status != STATUS_OK:
+        return _finish(out, status, 0, 0, np.nan)
+    status, k, t, y, crush, gap = _first_collision(
+        out, contacts, k, t_first, y, geometry, closing, scenario, coefficients, target_params,
+        pursuer_params, options, tables)
+    if status != STATUS_OK:
+        return _finish(out, status, k + 1, 1, t_first)
+    status, k, n_contacts = _post_impact(
+        out, contacts, k, t, y, crush, gap, geometry, t_first, scenario, coefficients,
+        target_params, pursuer_params, options, esc, driver, tables)
+    return _finish(out, status, k + 1, n_contacts, t_first)
 
 
 @jit
@@ -711,11 +1051,7 @@ def _finish(out, status, n_samples, n_contacts, first_contact_time):
 @jit
 def out_row(out, k):
     """The packed state of sample k of a RunOutput."""
-    y = np.empty(16)
-    for i in range(8):
-        y[i] = out.target[k, i]
-        y[8 + i] = out.pursuer[k, i]
-    return y
+    return _pack(out.target[k], out.pursuer[k])
 
 
 @jit

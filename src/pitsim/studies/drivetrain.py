@@ -26,7 +26,7 @@ from pitsim.simulate import simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
-COMMON = {"speed": 50 * MPH, "pursuer_steering_after_contact": "release",
+COMMON = {"speed": 50 * MPH, "pursuer_after_contact": "release",
           "duration_after_contact": 5.0}
 SEVERITY = {
     "mild": {"lateral_clearance": 0.3, "steering_rate": "120 deg/s"},

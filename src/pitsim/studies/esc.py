@@ -32,7 +32,7 @@ COMMON = {
     "steer_start": 13.45,
     "duration_after_contact": 6.0,
     "target_driver": "skilled",
-    "pursuer_steering_after_contact": "release",
+    "pursuer_after_contact": "release",
 }
 SEVERITY = {
     "mild": {"lateral_clearance": 0.3, "steering_rate": "120 deg/s"},
@@ -74,7 +74,7 @@ def case_summary(result: Result) -> dict:
             "road_friction": s.road_friction,
             "target_impact_offset_m": s.target_impact_offset,
             "pursuer_impact_offset_m": s.pursuer_impact_offset,
-            "pursuer_steering_after_contact": s.pursuer_steering_after_contact,
+            "pursuer_after_contact": s.pursuer_after_contact,
             "target_driver": s.target_driver,
         },
     }

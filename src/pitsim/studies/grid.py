@@ -118,6 +118,7 @@ GRID_BATCH = 32  # cases per batch call (and per log flush) when running in this
 
 def run_cases(scenarios: list[Scenario]) -> list[dict]:
     """Metrics of each case, or the reason it has none, on the batch path (all cores)."""
+    from pitsim.core.batch import stack_rows
     from pitsim.simulate import pack_scenario, simulate_rows
 
     records: list[dict | None] = [None] * len(scenarios)
@@ -129,7 +130,7 @@ def run_cases(scenarios: list[Scenario]) -> list[dict]:
         except ConfigError as exc:
             records[i] = {"metrics": None, "error": str(exc)}
     if rows:
-        batch = simulate_rows(np.stack(rows))
+        batch = simulate_rows(stack_rows(rows))
         for j, i in enumerate(where):
             if batch.status[j] == 0:
                 records[i] = {"metrics": batch.metrics(j).as_dict(), "error": ""}

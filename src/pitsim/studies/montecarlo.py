@@ -174,6 +174,7 @@ def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
     import numba
     import zarr
 
+    from pitsim.core.batch import stack_rows
     from pitsim.simulate import pack_scenario, simulate_rows
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
@@ -191,7 +192,7 @@ def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
             overrides[key] = (choices[key][int(value)] if key in choices
                               else float(value) * _input_factor(key))
         rows.append(pack_scenario(load_scenario(None, overrides)))
-    batch = simulate_rows(np.stack(rows))
+    batch = simulate_rows(stack_rows(rows))
     for j, name in enumerate(METRICS):
         group[name][lo:hi] = batch.summaries[:, j]
     group["status"][lo:hi] = batch.status
@@ -315,9 +316,10 @@ def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
 
 def _warm_up() -> None:
     """Compile (or load) the core once in this process, so workers find the cache."""
+    from pitsim.core.batch import stack_rows
     from pitsim.simulate import pack_scenario, simulate_rows
 
-    simulate_rows(np.stack([pack_scenario(Scenario(duration_after_contact=0.2))]))
+    simulate_rows(stack_rows([pack_scenario(Scenario(duration_after_contact=0.2))]))
 
 
 # --- statistics and plots ----------------------------------------------------------------

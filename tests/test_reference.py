@@ -21,9 +21,14 @@ def _close(actual, expected, where):
                                err_msg=where)
 
 
+@pytest.mark.parametrize("explicit_speed", [False, True])
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_existing_scenarios_are_unchanged(name):
-    got = fingerprint(simulate(scenario_of(name, AFTER_KEY)))
+def test_existing_scenarios_are_unchanged(name, explicit_speed):
+    """Every recorded result, also with pursuer_speed = speed given explicitly."""
+    scenario = scenario_of(name, AFTER_KEY)
+    if explicit_speed:
+        scenario = scenario.model_copy(update={"pursuer_speed": scenario.speed})
+    got = fingerprint(simulate(scenario))
     ref = REFERENCE[name]
     assert got["n_samples"] == ref["n_samples"]
     assert got["metrics"].keys() >= ref["metrics"].keys()

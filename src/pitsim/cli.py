@@ -18,7 +18,13 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from pitsim.config import ConfigError, load_scenario, parse_assignment, scenario_help
+from pitsim.config import (
+    ConfigError,
+    PursuerAfterContact,
+    load_scenario,
+    parse_assignment,
+    scenario_help,
+)
 
 console = Console()
 err_console = Console(stderr=True)
@@ -102,6 +108,13 @@ def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
     _write_atomic(path, write)
 
 
+def _print_warnings(warnings) -> None:
+    """Warning lines (None entries skipped) on stderr, also with --quiet."""
+    for warning in warnings:
+        if warning:
+            err_console.print(warning, style="yellow", markup=False, highlight=False)
+
+
 def _summary_table(result) -> Table:
     m = result.metrics
     deg = math.degrees
@@ -117,6 +130,7 @@ def _summary_table(result) -> Table:
         ("target heading change at the end", f"{deg(m.heading_change_rad):.1f}", "deg"),
         ("peak J (Eq. 15)", f"{m.peak_j_m_s:.2f}", "m/s"),
         ("contact episodes / impulses", f"{m.n_episodes} / {m.n_impulses}", ""),
+        ("last contact starts", f"{m.last_contact_time_s:.3f}", "s"),
         ("max outline overlap", f"{100 * m.max_overlap_m:.1f}", "cm"),
         ("spun out (|heading change| > 90 deg)", "yes" if m.spin_out else "no", ""),
         ("peak |load transfer ratio| (1: two-wheel lift)",
@@ -140,7 +154,7 @@ def run(
     """Simulate one PIT maneuver; write summary.json, timeseries.csv, trajectory.png and
     states.png into --out."""
     from pitsim.plots import plot_states, plot_trajectory
-    from pitsim.simulate import SimulationError, simulate
+    from pitsim.simulate import SimulationError, late_recontact_warning, simulate
 
     try:
         overrides = dict(parse_assignment(a) for a in assignments or [])
@@ -166,6 +180,7 @@ def run(
     if not quiet:
         console.print(_summary_table(result))
         console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")
+    _print_warnings([late_recontact_warning(result.contacts)])
 
 
 @app.command()
@@ -234,6 +249,7 @@ def study_grid(
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
     Writes results.zarr (xarray) and results.csv, with cases.jsonl (in this process) or
     cases.zarr (dask) as the log of finished cases."""
+    from pitsim.simulate import LATE_RECONTACT
     from pitsim.studies.grid import Axis, run_grid
 
     try:
@@ -250,6 +266,12 @@ def study_grid(
     if not quiet:
         console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
                       "results.zarr, results.csv")
+    late = int((dataset["last_contact_time_s"] - dataset["first_contact_time_s"]
+                > LATE_RECONTACT).sum())
+    if late:
+        _print_warnings([f"warning: {late} case(s) re-contact more than {LATE_RECONTACT:g} s "
+                         f"after the first contact (see n_impulses, last_contact_time_s in "
+                         f"results.csv); pursuer_after_contact = 'brake' stops that"])
 
 
 @study_app.command("montecarlo")
@@ -349,22 +371,28 @@ def esc(
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
     animate: Annotated[bool, typer.Option(
         "--animate", help="also a GIF of each case (about a minute)")] = False,
+    pursuer: Annotated[PursuerAfterContact, typer.Option(
+        "--pursuer", help="the pursuer after the hit (release: the study's first version)")
+    ] = "brake",
 ) -> None:
     """The ESC study of figures 10-13: a mild and a severe PIT at 50 mph, target ESC on and
-    off, skilled driver. Writes the figures and esc_summary.json."""
+    off, skilled driver, the pursuer braking away after the hit. Writes the figures and
+    esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    made = esc_study(out, animate=animate)
+    made = esc_study(out, animate=animate, pursuer=pursuer)
+    _print_warnings(made["warnings"])
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
     for column in ("case", "spins out", "heading change [deg]", "peak yaw rate [deg/s]",
-                   "peak sideslip [deg]"):
+                   "peak sideslip [deg]", "contacts", "last contact [s]"):
         table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
                       f"{case['heading_change_end_deg']:.0f}",
-                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}")
+                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}",
+                      str(case["n_contacts"]), f"{case['last_contact_time_s']:.2f}")
     console.print(table)
     console.print(f"wrote Figs. 10-13 and esc_summary.json into {out}/")
 
@@ -381,6 +409,7 @@ def rollover(
     from pitsim.studies.rollover import rollover_study
 
     summary = rollover_study(out)
+    _print_warnings(summary["warnings"])
     if quiet:
         return
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
@@ -417,6 +446,7 @@ def drivetrain(
     from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
 
     summary = drivetrain_study(out)
+    _print_warnings(summary["warnings"])
     if quiet:
         return
     table = Table(title=escape("Target heading change after 5 s [deg] (spin-out beyond 90)"))

@@ -49,6 +49,7 @@ class Metrics:
     peak_load_transfer: float  # largest |LTR| of the target: 1 = the wheels of one side lift
     peak_load_transfer_time_s: float
     wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
+    last_contact_time_s: float  # start of the last impulse (n_impulses counts them)
 
     def as_dict(self) -> dict:
         return asdict(self)

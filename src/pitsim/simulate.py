@@ -178,6 +178,29 @@ class Result:
         return columns
 
 
+LATE_RECONTACT = 1.0  # [s] after the first contact: a contact this late is worth a warning
+
+
+def contact_counts(result: Result) -> dict:
+    """Number of contacts (impulses) and the start of the last one, for study summaries."""
+    return {"n_contacts": len(result.contacts),
+            "last_contact_time_s": result.contacts[-1].time,
+            "contact_times_s": [c.time for c in result.contacts]}
+
+
+def late_recontact_warning(contacts: list, label: str = "") -> str | None:
+    """One warning line when a contact starts more than LATE_RECONTACT after the first one
+    (the pursuer running into the target again: the set-up may be unrealistic), else None."""
+    late = [c for c in contacts[1:] if c.time - contacts[0].time > LATE_RECONTACT]
+    if not late:
+        return None
+    times = ", ".join(f"{c.time:.2f}" for c in late)
+    where = f"{label}: " if label else ""
+    return (f"warning: {where}{len(late)} re-contact(s) more than {LATE_RECONTACT:g} s after "
+            f"the first contact ({contacts[0].time:.2f} s) at t = {times} s; the pursuer "
+            f"keeps running into the target (pursuer_after_contact = 'brake' stops that)")
+
+
 def _version() -> str:
     from pitsim import __version__
 

@@ -21,7 +21,7 @@ N_CHANNELS = 6
 CHANNELS = ("target_steer", "target_brake", "target_throttle", "pursuer_steer",
             "pursuer_brake", "pursuer_throttle")
 
-ABS_FRICTION_SHARE = 0.9  # an ABS holds each braked wheel at this share of mu_R F_z
+ABS_FRICTION_SHARE = 0.8  # an ABS holds each braked wheel at this share of mu_R F_z
 BRAKE_PRESSURE_RATE = 1e8  # [Pa/s] build-up of the pursuer's full braking (1000 bar/s)
 
 
@@ -74,7 +74,7 @@ def brake_pressure_for(deceleration, params):
 def abs_pressures(vx, yaw_rate, params, road_friction):
     """Full braking through an ABS: the pressures (FL, FR, RL, RR) [Pa] that hold each wheel's
     brake force at ABS_FRICTION_SHARE mu_R F_z, so that no wheel locks and each keeps
-    sqrt(1 - share^2) = 44 % of its friction for side force (the friction ellipse of
+    sqrt(1 - share^2) = 60 % of its friction for side force (the friction ellipse of
     vehicle.combined_slip_axle_forces). The loads are estimated as an ABS does from the
     deceleration share mu_R g and the lateral acceleration vx r (vehicle.wheel_loads)."""
     mass = params.mass_rolling + params.mass_nonrolling

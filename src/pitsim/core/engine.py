@@ -217,12 +217,12 @@ def _pursuer_plan(time, scenario, params, tables):
 
 
 @jit
-def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time):
+def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time, away=0.0):
     """Road-wheel angle of the pursuer: the plan (_pursuer_plan), then after the first
     contact (contact_time = inf before it is known) as ``pursuer_action`` says: continue,
     hold the angle reached, release it to centre at steering_rate; brake and evade hold it
     for the reaction delay, then release it (brake) or turn it at steering_rate to
-    evade_angle away from the target (evade)."""
+    evade_angle on the side ``away`` (+1 left, -1 right; Controls.evade_side) (evade)."""
     action = scenario.pursuer_action
     ratio = pursuer_params.steering_ratio
     if action == AFTER_HOLD:
@@ -238,7 +238,7 @@ def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time):
     change = scenario.steering_rate * (time - react) / ratio
     if action == AFTER_BRAKE:
         return _toward(reached, 0.0, change)
-    return _toward(reached, -scenario.side * scenario.evade_angle / ratio, change)
+    return _toward(reached, away * scenario.evade_angle / ratio, change)
 
 
 class Controls(NamedTuple):
@@ -247,9 +247,10 @@ class Controls(NamedTuple):
     driver_steer: float  # the target's driver: road-wheel angle [rad] added to its table
     target_pressures: tuple  # the target's ESC (FL, FR, RL, RR) [Pa]
     pursuer_pressures: tuple  # the pursuer's ABS braking of brake / evade [Pa]
+    evade_side: float  # evade steers left (+1) or right (-1), chosen when the pursuer reacts
 
 
-NO_CONTROLS = Controls(0.0, NO_BRAKING, NO_BRAKING)
+NO_CONTROLS = Controls(0.0, NO_BRAKING, NO_BRAKING, 0.0)
 
 
 @jit
@@ -280,13 +281,20 @@ def _update_controls(controls, out, k, t, y, contact_time, scenario, target_para
     target_pressures = _rate_limited_pressures(controls.target_pressures, command,
                                                esc.pressure_rate, period)
     pursuer_pressures = controls.pursuer_pressures
+    evade_side = controls.evade_side
     if (scenario.pursuer_action == AFTER_BRAKE or scenario.pursuer_action == AFTER_EVADE) \
             and t >= contact_time + scenario.reaction_delay - 1e-12:
         full = abs_pressures(pursuer.vx, pursuer.yaw_rate, pursuer_params,
                              options.road_friction)
         pursuer_pressures = _rate_limited_pressures(pursuer_pressures, full,
                                                     BRAKE_PRESSURE_RATE, period)
-    return Controls(driver_steer, target_pressures, pursuer_pressures)
+        if evade_side == 0.0:
+            # away from where the pursuer's driver sees the target when reacting: the side
+            # opposite to the target's CG in the pursuer's frame
+            _, seen_y = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, target.X,
+                                      target.Y)
+            evade_side = -1.0 if seen_y >= 0.0 else 1.0
+    return Controls(driver_steer, target_pressures, pursuer_pressures, evade_side)
 
 
 @jit
@@ -324,7 +332,8 @@ def _car_inputs(time, controls, scenario, target_params, pursuer_params, tables,
     pursuer_pressures = _with_table_brake(controls.pursuer_pressures, tables, PURSUER_BRAKE,
                                           time, pursuer_params)
     return (target_steer, target_pressures, target_drive,
-            _pursuer_steer(time, scenario, pursuer_params, tables, contact_time),
+            _pursuer_steer(time, scenario, pursuer_params, tables, contact_time,
+                           controls.evade_side),
             pursuer_pressures, _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
 
 

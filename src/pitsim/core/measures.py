@@ -40,6 +40,7 @@ class RunSummary(NamedTuple):
     peak_load_transfer: float  # largest |LTR| of the target [-]
     peak_load_transfer_time: float  # [s]
     wheel_lift: float  # 1.0 when |LTR| reached 1 (two-wheel lift), else 0.0
+    last_contact_time: float  # start of the last impulse [s]
 
 
 @jit
@@ -99,12 +100,15 @@ def run_summary(raw, target_params, load_transfer):
         if raw.gap[k] < min_gap:
             min_gap = raw.gap[k]
     last_end = 0.0
+    last_start = 0.0
     episodes = 0.0
     for i in range(raw.n_contacts):
         last_end = max(last_end, contacts[i, COL_TIME] + contacts[i, COL_DURATION])
+        last_start = max(last_start, contacts[i, COL_TIME])
         episodes = max(episodes, contacts[i, COL_EPISODE] + 1.0)
     return RunSummary(contacts[0, COL_TARGET_POST_YAW_RATE], peak_yaw, peak_yaw_time,
                       raw.target[n - 1, 2] - heading_0, max_heading, peak_j, peak_j_time,
                       raw.first_contact_time, last_end, episodes, float(raw.n_contacts),
                       max(0.0, -min_gap), 1.0 if max_heading > SPIN_OUT_HEADING else 0.0,
-                      peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0)
+                      peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0,
+                      last_start)

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
-from pitsim.simulate import simulate  # noqa: E402
+from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
@@ -44,6 +44,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = []
+    warnings = []
     series = {}
     for severity, keys in SEVERITY.items():
         for throttle in throttles:
@@ -57,12 +58,21 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
                               "peak_yaw_rate_deg_s": math.degrees(m.peak_yaw_rate_rad_s),
                               "peak_j_m_s": m.peak_j_m_s, "spin_out": m.spin_out,
                               "final_speed_m_s": float(np.hypot(result.target.vx[-1],
-                                                                result.target.vy[-1]))})
+                                                                result.target.vy[-1])),
+                              "n_contacts": len(result.contacts),
+                              "last_contact_time_s": contact_counts(result)[
+                                  "last_contact_time_s"]})
+                warning = late_recontact_warning(
+                    result.contacts, f"{severity} PIT, throttle {throttle:g} m/s^2, "
+                    f"{drivetrain}")
+                if warning:
+                    warnings.append(warning)
                 if throttle == SERIES_THROTTLE or throttle == 0.0:
                     series[(severity, throttle, drivetrain)] = result
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
-               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases}
+               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases,
+               "warnings": warnings}
     write_cases(out, "drivetrain", summary)
     _plot_outcomes(cases, out)
     _plot_series(series, out)

@@ -4,8 +4,13 @@ a target with and without ESC, its skilled driver counter-steering after the hit
 Mild and severe differ only in how the pursuer hits (docs/esc.md): the severe PIT is the
 paper's nominal one (lateral clearance 0.8 m, 260 deg/s); the mild one starts closer and
 steers gently (0.3 m, 120 deg/s), so the pursuer meets the target with less yaw rate and the
-target leaves the first collision with about half the yaw rate. The pursuer releases its
-steering after the contact. Contact at about 14 s, after straight driving, as in the paper.
+target leaves the first collision with about half the yaw rate. Contact at about 14 s, after
+straight driving, as in the paper.
+
+After the hit the pursuer brakes away (``pursuer_after_contact = "brake"``: after 0.5 s full
+ABS braking, the wheel back to centre), as officers are trained to; the first version of this
+study let it release the steering and keep 50 mph, so that it ran into the target again for
+seconds (``pursuer="release"`` reproduces it; docs/esc.md compares the two).
 """
 
 from __future__ import annotations
@@ -24,7 +29,12 @@ from matplotlib.patches import Polygon  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
-from pitsim.simulate import Result, simulate  # noqa: E402
+from pitsim.simulate import (  # noqa: E402
+    Result,
+    contact_counts,
+    late_recontact_warning,
+    simulate,
+)
 
 MPH = 0.44704
 COMMON = {
@@ -32,8 +42,8 @@ COMMON = {
     "steer_start": 13.45,
     "duration_after_contact": 6.0,
     "target_driver": "skilled",
-    "pursuer_after_contact": "release",
 }
+PURSUER_DEFAULT = "brake"
 SEVERITY = {
     "mild": {"lateral_clearance": 0.3, "steering_rate": "120 deg/s"},
     "severe": {"lateral_clearance": 0.8, "steering_rate": "260 deg/s"},
@@ -42,15 +52,19 @@ WHEELS = ("FL", "FR", "RL", "RR")
 COLORS = {"on": "#2a9d8f", "off": "#e76f51"}
 
 
-def esc_scenario(severity: str, esc: str, **overrides) -> Scenario:
+def esc_scenario(severity: str, esc: str, pursuer: str = PURSUER_DEFAULT,
+                 **overrides) -> Scenario:
     """The scenario of one of the four cases (``overrides`` for studies around them)."""
-    keys = {**COMMON, **SEVERITY[severity], "target_esc": esc, **overrides}
+    keys = {**COMMON, **SEVERITY[severity], "target_esc": esc,
+            "pursuer_after_contact": pursuer, **overrides}
     return Scenario(**keys)
 
 
-def sideslip(result: Result) -> np.ndarray:
-    """The target's sideslip angle beta = atan2(vy, vx) [rad]."""
-    return np.arctan2(result.target.vy, result.target.vx)
+def sideslip(result: Result, unwrap: bool = False) -> np.ndarray:
+    """The target's sideslip angle beta = atan2(vy, vx) [rad]; ``unwrap``: continuous
+    through +-180 deg (a car sliding backwards, then on round), for plots."""
+    beta = np.arctan2(result.target.vy, result.target.vx)
+    return np.unwrap(beta) if unwrap else beta
 
 
 def case_summary(result: Result) -> dict:
@@ -65,6 +79,11 @@ def case_summary(result: Result) -> dict:
         "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
         "first_contact_time_s": m.first_contact_time_s,
         "peak_brake_pressure_bar": float(result.brake_pressure.max() / 1e5),
+        **contact_counts(result),
+        "late_recontact_warning": late_recontact_warning(result.contacts) or "",
+        "contacts": [{"time_s": c.time, "model": c.model, "episode": c.episode,
+                      "impulse_N_s": math.hypot(c.impulse_x, c.impulse_y)}
+                     for c in result.contacts],
         "impact": {
             "speed_m_s": s.speed,
             "lateral_clearance_m": s.lateral_clearance,
@@ -75,6 +94,7 @@ def case_summary(result: Result) -> dict:
             "target_impact_offset_m": s.target_impact_offset,
             "pursuer_impact_offset_m": s.pursuer_impact_offset,
             "pursuer_after_contact": s.pursuer_after_contact,
+            "pursuer_reaction_delay_s": s.pursuer_reaction_delay,
             "target_driver": s.target_driver,
         },
     }
@@ -98,17 +118,29 @@ def _trajectories(results: dict[str, Result], severity: str, number: int, out: P
                 ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.1))
                 ax.plot(corners[[3, 0], 0], corners[[3, 0], 1], color=color, lw=3,
                         label=f"{label} (heavy edge: front)" if n == 0 else None)
+        for n, c in enumerate(r.contacts):
+            i = min(int(np.searchsorted(r.time, c.time)), len(r.time) - 1)
+            X, Y = _global_point(r.target, i, c.target_point_x, c.target_point_y)
+            ax.plot(X, Y, marker="*" if c.model == "collision_model" else "D",
+                    ms=13 if n == 0 else 8, color="#f39c12", mec="k", zorder=5,
+                    label="contacts (star: collision model, diamond: compliant)"
+                    if n == 0 else None)
+            ax.annotate(f"{n + 1}", (X, Y), xytext=(5, 5), textcoords="offset points",
+                        fontsize=8, weight="bold")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.set_ylabel("Y [m]")
         ax.set_xlabel("X along the road [m]")
         verdict = "spins out" if r.metrics.spin_out else "recovers"
         ax.set_title(f"ESC {esc}: target {verdict} (heading change at the end "
-                     f"{math.degrees(r.metrics.heading_change_rad):.0f} deg)", fontsize=10)
+                     f"{math.degrees(r.metrics.heading_change_rad):.0f} deg); "
+                     f"{_contacts_text(r)}", fontsize=10)
         ax.legend(fontsize=8, loc="upper left")
         ax.autoscale_view()
-    fig.suptitle(f"Fig. {number}: vehicle trajectories in a {severity} PIT at 50 mph "
-                 "(outlines every 0.5 s from 1 s before contact)", fontsize=11)
+    pursuer = results["on"].scenario.pursuer_after_contact
+    fig.suptitle(f"Fig. {number}: vehicle trajectories in a {severity} PIT at 50 mph, pursuer "
+                 f"after the hit: {pursuer} (outlines every 0.5 s from 1 s before contact)",
+                 fontsize=11)
     return save_figure(fig, out, f"fig{number}_{severity}_trajectories")
 
 
@@ -119,7 +151,8 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
         color = COLORS[esc]
         label = f"ESC {esc}"
         axes[0, 0].plot(r.time, np.degrees(r.target.yaw_rate), color=color, label=label)
-        axes[1, 0].plot(r.time, np.degrees(sideslip(r)), color=color, label=label)
+        axes[1, 0].plot(r.time, np.degrees(sideslip(r, unwrap=True)), color=color,
+                        label=label)
         axes[1, 1].plot(r.time, np.degrees(r.target.steer) * r.target_vehicle.steering_ratio,
                         color=color, label=label)
         if esc == "on":
@@ -128,28 +161,51 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
                                 label=f"{WHEELS[w]}")
     t_c = results["on"].metrics.first_contact_time_s
     for ax, label in zip(axes.flat, ("target yaw rate [deg/s]", "brake pressure, ESC on [bar]",
-                                     "target sideslip angle [deg]",
+                                     "target sideslip angle (unwrapped) [deg]",
                                      "driver steering-wheel angle [deg]"), strict=True):
-        ax.axvline(t_c, color="k", lw=0.8, ls=":")
+        for esc in ("on", "off"):
+            for n, c in enumerate(results[esc].contacts):
+                ax.axvline(c.time, color=COLORS[esc], lw=1.0, alpha=0.8,
+                           ls="-" if c.model == "collision_model" else "--",
+                           label=f"contacts, ESC {esc}" if n == 0 and ax is axes[0, 0]
+                           else None)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         ax.set_xlim(t_c - 1.0, results["on"].time[-1])
     for ax in axes[-1]:
-        ax.set_xlabel("time [s] (dotted: first contact)")
+        ax.set_xlabel("time [s] (vertical lines: contacts; solid: collision model, dashed: "
+                      "compliant)")
+    pursuer = results["on"].scenario.pursuer_after_contact
     fig.suptitle(f"Fig. {number}: responses of the target in a {severity} PIT at 50 mph, "
-                 "skilled driver, ESC on vs off", fontsize=11)
+                 f"skilled driver, ESC on vs off; pursuer after the hit: {pursuer} "
+                 f"(ESC on: {_contacts_text(results['on'])}; off: "
+                 f"{_contacts_text(results['off'])})", fontsize=10)
     return save_figure(fig, out, f"fig{number}_{severity}_responses")
 
 
-def esc_study(out: str | Path, animate: bool = False) -> dict:
-    """Run the four cases; write Figs. 10-13 (PNG, SVG) and esc_summary.json into ``out``,
-    and with ``animate`` a GIF of each case (mild_esc_on.gif, ...)."""
+def _global_point(track, i, x, y):
+    """A body-frame point of a car at sample i in the global frame [m]."""
+    c, s = np.cos(track.heading[i]), np.sin(track.heading[i])
+    return track.X[i] + c * x - s * y, track.Y[i] + s * x + c * y
+
+
+def _contacts_text(result: Result) -> str:
+    times = ", ".join(f"{c.time:.2f}" for c in result.contacts)
+    return f"{len(result.contacts)} contacts at {times} s"
+
+
+def esc_study(out: str | Path, animate: bool = False, pursuer: str = PURSUER_DEFAULT) -> dict:
+    """Run the four cases with the pursuer doing ``pursuer`` after the hit; write Figs.
+    10-13 (PNG, SVG) and esc_summary.json into ``out``, and with ``animate`` a GIF of each
+    case (mild_esc_on.gif, ...). The returned "warnings" are late re-contacts."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = {(sev, esc): simulate(esc_scenario(sev, esc))
+    results = {(sev, esc): simulate(esc_scenario(sev, esc, pursuer))
                for sev in ("mild", "severe") for esc in ("on", "off")}
     summary = {f"{sev}_esc_{esc}": case_summary(r) for (sev, esc), r in results.items()}
+    warnings = [w for (sev, esc), r in results.items()
+                if (w := late_recontact_warning(r.contacts, f"{sev} PIT, ESC {esc}"))]
     figures = []
     for sev, (traj, resp) in (("mild", (10, 11)), ("severe", (12, 13))):
         pair = {esc: results[(sev, esc)] for esc in ("on", "off")}
@@ -165,7 +221,7 @@ def esc_study(out: str | Path, animate: bool = False) -> dict:
             outcome = "spins out" if result.metrics.spin_out else "recovers"
             figures.append(animate_run(result, out / f"{sev}_esc_{esc}.gif", speed=1.0,
                                        label=f"{sev} PIT, ESC {esc}: {outcome}"))
-    return {"summary": summary, "results": results, "figures": figures}
+    return {"summary": summary, "results": results, "figures": figures, "warnings": warnings}
 
 
 # --- FMVSS 126 sine with dwell ------------------------------------------------------------

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
-from pitsim.simulate import simulate  # noqa: E402
+from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
@@ -46,16 +46,25 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = []
+    warnings = []
     for vehicle in vehicles:
         for mu in frictions:
             for mph in speeds_mph:
-                m = simulate(Scenario(target_vehicle=vehicle, speed=mph * MPH,
-                                      road_friction=mu)).metrics
+                result = simulate(Scenario(target_vehicle=vehicle, speed=mph * MPH,
+                                           road_friction=mu))
+                m = result.metrics
+                counts = contact_counts(result)
                 cases.append({"target_vehicle": vehicle, "speed_mph": mph, "road_friction": mu,
                               "peak_load_transfer": m.peak_load_transfer,
                               "peak_load_transfer_time_s": m.peak_load_transfer_time_s,
                               "wheel_lift": m.wheel_lift, "spin_out": m.spin_out,
-                              "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s)})
+                              "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
+                              "n_contacts": counts["n_contacts"],
+                              "last_contact_time_s": counts["last_contact_time_s"]})
+                warning = late_recontact_warning(result.contacts,
+                                                 f"{vehicle}, {mph} mph, mu_R = {mu:g}")
+                if warning:
+                    warnings.append(warning)
     series = {v: simulate(Scenario(target_vehicle=v, **TIME_SERIES_CASE)) for v in vehicles}
     summary = {
         "what": "peak |LTR| of the target under the nominal PIT; 1 = two-wheel lift",
@@ -63,6 +72,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
         "quasi_static_limit": {f"{v}, mu={mu}": mu / static_stability_factor(v)
                                for v in vehicles for mu in frictions},
         "cases": cases,
+        "warnings": warnings,
     }
     write_cases(out, "rollover", summary)
     _plot_peaks(summary, out)

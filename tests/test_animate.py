@@ -26,7 +26,7 @@ def test_a_long_run_is_followed_and_keeps_the_target_in_view(tmp_path):
     from pitsim.animate import FOLLOW_WIDTH
     from pitsim.studies.esc import esc_scenario
 
-    result = simulate(esc_scenario("mild", "on"))
+    result = simulate(esc_scenario("mild", "on", pursuer="release"))
     shown = result.time >= result.scenario.steer_start - 0.3
     assert np.ptp(result.target.X[shown]) > 1.5 * FOLLOW_WIDTH
     path = animate_run(result, tmp_path / "long.gif", frame_interval=0.5, label="mild, ESC on")

@@ -128,15 +128,28 @@ def test_mirrored_esc_case_is_mirrored():
 
 
 def test_esc_study_reproduces_the_papers_outcomes(tmp_path):
-    """Figs. 10-13: a mild PIT is recovered with ESC and spins the car without it; a severe
-    PIT spins the car either way."""
+    """Figs. 10-13: a mild PIT is recovered with ESC and spins the car without it, whatever
+    the pursuer does after the hit. The severe PIT spins the car either way only when the
+    pursuer rolls on beside it and hits it again (the first version, release); braking away,
+    it leaves the ESC-equipped car to recover (docs/esc.md)."""
     made = esc_study(tmp_path)
     s = json.loads((tmp_path / "esc_summary.json").read_text())
     assert set(s) == {"mild_esc_on", "mild_esc_off", "severe_esc_on", "severe_esc_off"}
     assert not s["mild_esc_on"]["spin_out"]
     assert abs(s["mild_esc_on"]["heading_change_end_deg"]) < 10
     assert s["mild_esc_off"]["spin_out"]
-    assert s["severe_esc_on"]["spin_out"] and s["severe_esc_off"]["spin_out"]
+    assert not s["severe_esc_on"]["spin_out"] and s["severe_esc_off"]["spin_out"]
+    for case in s.values():  # every contact reported, none late
+        assert case["n_contacts"] == len(case["contacts"]) >= 2
+        assert case["last_contact_time_s"] == case["contacts"][-1]["time_s"]
+        assert case["late_recontact_warning"] == ""
+    assert made["warnings"] == []
+    first = esc_study(tmp_path / "release", pursuer="release")
+    v1 = json.loads((tmp_path / "release" / "esc_summary.json").read_text())
+    assert all(v1[k]["spin_out"] for k in ("mild_esc_off", "severe_esc_on", "severe_esc_off"))
+    assert not v1["mild_esc_on"]["spin_out"]
+    assert len(first["warnings"]) == 3  # re-contacts more than 1 s after the hit
+    assert v1["severe_esc_on"]["n_contacts"] == 4
     assert s["mild_esc_on"]["peak_brake_pressure_bar"] > 10
     assert s["mild_esc_off"]["peak_brake_pressure_bar"] == 0
     # the ESC begins with the left side, as the paper's Fig. 11 shows

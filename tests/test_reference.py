@@ -6,11 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from pitsim import Scenario, simulate
+from pitsim import simulate
 from reference_cases import CASES, REFERENCE_FILE, fingerprint, scenario_of
 
-AFTER_KEY = ("pursuer_after_contact" if "pursuer_after_contact" in Scenario.model_fields
-             else "pursuer_steering_after_contact")
+AFTER_KEY = "pursuer_after_contact"  # pursuer_steering_after_contact when recorded
 REFERENCE = json.loads(REFERENCE_FILE.read_text())
 
 

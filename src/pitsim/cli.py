@@ -112,7 +112,8 @@ def _print_warnings(warnings) -> None:
     """Warning lines (None entries skipped) on stderr, also with --quiet."""
     for warning in warnings:
         if warning:
-            err_console.print(warning, style="yellow", markup=False, highlight=False)
+            err_console.print(warning, style="yellow", markup=False, highlight=False,
+                              soft_wrap=True)
 
 
 def _summary_table(result) -> Table:

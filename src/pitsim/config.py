@@ -301,7 +301,7 @@ class Scenario(_Model):
         "duration of an isolated successive (compliant) contact; 0: collision_duration, "
         "or 0.01 s in the impulsive limit"))
     control_period: Seconds = Field(0.01, gt=0, le=0.5, description=(
-        "update period of the target's ESC and driver (100 Hz)"))
+        "update period of the target's ESC and driver and the pursuer's ABS (100 Hz)"))
     max_time_to_contact: Seconds = Field(10.0, gt=0, le=600, description=(
         "give up when the pursuer has not reached the target this long after steer_start"))
 

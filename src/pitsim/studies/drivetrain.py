@@ -6,7 +6,8 @@ The traction (``pitsim.core.vehicle.drive_forces``, an open differential on each
 shares each tire's friction with its lateral force (the friction ellipse), so driving the rear
 wheels takes lateral capacity from the rear (oversteer) and driving the front ones from the
 front (understeer). The study runs the mild and the severe PIT of the ESC study at 50 mph,
-without ESC or driver, for several throttle demands (docs/drivetrain.md).
+without ESC or driver, for several throttle demands, the pursuer braking away after the hit
+(docs/drivetrain.md).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # 
 from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
-COMMON = {"speed": 50 * MPH, "pursuer_after_contact": "release",
+COMMON = {"speed": 50 * MPH, "pursuer_after_contact": "brake",
           "duration_after_contact": 5.0}
 SEVERITY = {
     "mild": {"lateral_clearance": 0.3, "steering_rate": "120 deg/s"},

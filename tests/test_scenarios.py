@@ -236,3 +236,46 @@ def test_the_old_key_and_bad_tables_give_one_clear_line(tmp_path):
     csv.write_text("time_s,brakes\n0,0\n")
     with pytest.raises(ConfigError, match="unknown: brakes"):
         load_scenario(None, {"target_inputs": str(csv)})
+
+
+def test_the_batch_path_carries_the_tables_and_the_new_keys():
+    """Packed rows of different table lengths (padded) give the single runs' metrics."""
+    from pitsim.simulate import simulate_batch
+
+    scenarios = [
+        Scenario(),
+        Scenario(pursuer_speed=20.0, pursuer_after_contact="evade"),
+        Scenario(pursuer_inputs={"time": [0.0, 2.0, 2.7], "steering_wheel_angle": [0, 0, 160],
+                                 "brake": [0.0, 0.0, 3.0]},
+                 target_inputs={"time": [0.0, 3.0], "throttle": [0.0, 2.0]}),
+        Scenario(pursuer_start_x=-1.5, pursuer_after_contact="brake"),
+    ]
+    batch = simulate_batch(scenarios)
+    for i, scenario in enumerate(scenarios):
+        assert batch.status[i] == 0
+        assert batch.metrics(i) == simulate(scenario).metrics
+
+
+def test_run_help_lists_the_new_keys_and_a_late_recontact_warns_once(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    run = [sys.executable, "-m", "pitsim", "run"]
+    text = subprocess.run([*run, "--help"], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "COLUMNS": "200"}).stdout
+    for key in ("pursuer_speed", "pursuer_start_x", "pursuer_after_contact",
+                "pursuer_reaction_delay", "pursuer_evade_angle", "target_inputs",
+                "pursuer_inputs"):
+        assert key in text
+    keys = ["speed='50 mph'", "steer_start=13.45", "duration_after_contact=6",
+            "target_driver=skilled", "target_esc=on"]
+    for after, warned in (("release", True), ("brake", False)):
+        args = [a for k in [*keys, f"pursuer_after_contact={after}"] for a in ("--set", k)]
+        proc = subprocess.run([*run, *args, "--quiet", "--out", str(tmp_path / after)],
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        lines = [line for line in proc.stderr.splitlines() if "warning" in line]
+        assert len(lines) == (1 if warned else 0), proc.stderr
+        if warned:
+            assert "15.55, 16.88 s" in lines[0]

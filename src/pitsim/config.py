@@ -265,10 +265,10 @@ class Scenario(_Model):
                                                         le=math.radians(720), description=(
         "steering-wheel angle away from the target that evade turns to, at steering_rate"))
     pursuer_speed: quantity("m/s") | None = Field(None, gt=0, le=70, description=(
-        "initial speed of the pursuer (default: the target's speed)"))
+        "initial speed of the pursuer (none: the target's speed)"))
     pursuer_start_x: Meters | None = Field(None, ge=-100, le=100, description=(
-        "pursuer CG ahead (+) of the target CG at t = 0, m (default: aligned so that the "
-        "impact offsets meet at the first contact); the lateral start is lateral_clearance"))
+        "pursuer CG ahead (+) of the target CG at t = 0 (none: aligned so that the impact "
+        "offsets meet at the first contact); the lateral start is lateral_clearance"))
     target_inputs: TableOrFile | None = Field(None, description=(
         "the target's input table over time: an inline table or a CSV file (README)"))
     pursuer_inputs: TableOrFile | None = Field(None, description=(
@@ -471,11 +471,11 @@ def scenario_help() -> list[tuple[str, str, str, str]]:
         default = field.default
         if unit:
             shown = "" if unit.input == "dimensionless" else unit.input
-            default_text = ("-" if default is None
+            default_text = ("none" if default is None
                             else f"{from_si(default, unit.input, unit.si):g}")
         else:
             shown = ""
-            default_text = str(default)
+            default_text = "none" if default is None else str(default)
         choices = getattr(field.annotation, "__args__", None)
         description = field.description or ""
         if choices and all(isinstance(c, str) for c in choices):

@@ -42,7 +42,8 @@ def _contact_windows(result):
 
 def plot_trajectory(result, path: str | Path, interval: float | None = None) -> Path:
     """Top view: both cars' outlines at intervals from just before steering to the end,
-    their CG paths, and the contacts (stars)."""
+    their CG paths, and every contact, numbered (star: the collision model's first contact,
+    diamonds: the compliant ones)."""
     s = result.scenario
     t0 = max(0.0, s.steer_start - 0.4)
     shown = result.time >= t0
@@ -80,8 +81,11 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
         c1, s1 = np.cos(result.target.heading[i]), np.sin(result.target.heading[i])
         X = result.target.X[i] + c1 * c.target_point_x - s1 * c.target_point_y
         Y = result.target.Y[i] + s1 * c.target_point_x + c1 * c.target_point_y
-        ax.plot(X, Y, marker="*", ms=16, color=CONTACT_COLOR, mec="k", zorder=5,
-                label="contact" if n == 0 else None)
+        collision = c.model == "collision_model"
+        ax.plot(X, Y, marker="*" if collision else "D", ms=16 if collision else 9,
+                color=CONTACT_COLOR, mec="k", zorder=5,
+                label=("contact (collision model)" if collision else "contact (compliant)")
+                if n < 2 else None)
         ax.annotate(f"{n + 1}", (X, Y), xytext=(6, 6), textcoords="offset points",
                     fontsize=9, weight="bold")
     ax.set_aspect("equal")

@@ -36,6 +36,15 @@ def _outline(track, vehicle, i):
                            vehicle.half_width)
 
 
+def mark_contacts(ax, contacts, color, label: str | None = None) -> None:
+    """A vertical line at the start of every contact on a time axis: solid for the collision
+    model's, dashed for the compliant ones."""
+    for n, c in enumerate(contacts):
+        ax.axvline(c.time, color=color, lw=1.0, alpha=0.8,
+                   ls="-" if c.model == "collision_model" else "--",
+                   label=label if n == 0 else None)
+
+
 def _contact_windows(result):
     return [(c.time, c.time + c.duration) for c in result.contacts]
 

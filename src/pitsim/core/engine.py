@@ -1,8 +1,11 @@
-"""The staged run of one PIT maneuver: pre-impact, collisions, post-impact.
+"""The staged run of one PIT maneuver: pre-impact, collisions, post-impact (run_maneuver calls
+_pre_impact, _first_collision and _post_impact; docs/design.md, "Stages of one run").
 
-1. Pre-impact: the target drives straight at constant speed along Y = 0; the pursuer follows the
-   bicycle model with the ramp steering of Eq. 1; the first contact is the zero of the
-   clearance of Eq. 2, located by bisection inside the RK4 step.
+1. Pre-impact: both cars follow the bicycle model, each at its speed (changed only by its
+   brake and throttle tables); without tables the target drives straight along Y = 0 and the
+   pursuer steers by the ramp of Eq. 1 (or its steering table). The first contact is the zero
+   of the clearance of Eq. 2 (the paper's set-up) or of the outlines' gap (a given pursuer
+   start, a steering target), located by bisection inside the RK4 step.
 2. The first contact is solved by the collision model (Eqs. 7-14): the states jump from their
    pre-impact values at the contact instant to their post-impact values one collision window
    later (poses by the trapezoid rule, as the model integrates the velocities). The overlap
@@ -14,7 +17,9 @@
    model and with the same tangential ratio; it engages beyond the crush depth. Each
    compliant contact, from first touch until the force vanishes, is reported as one impulse.
    Impulses belong to one contact episode until the dented outlines separate by more than
-   ``separation_distance``.
+   ``separation_distance`` (_track_contact). The discrete controllers (the target's driver
+   and ESC, the pursuer's ABS when it brakes or evades) update every control_period
+   (_update_controls); the input tables add to them continuously in time (_car_inputs).
 
 The two VehicleStates are packed into one flat vector in one place only (``_pack``/``_unpack``).
 """

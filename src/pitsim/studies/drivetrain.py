@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
-from pitsim.plots import save_figure  # noqa: E402
+from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
@@ -116,10 +116,13 @@ def _plot_series(series: dict, out: Path) -> None:
         axes[0].plot(t[keep], heading[keep], style, color=color, label=label)
         axes[1].plot(t[keep], np.degrees(result.target.yaw_rate[keep]), style, color=color,
                      label=label)
+        for ax in axes:
+            mark_contacts(ax, result.contacts, color)
     axes[0].set_title(f"Severe PIT at 50 mph, throttle {SERIES_THROTTLE:g} m/s$^2$ held")
     axes[0].set_ylabel("target heading change [deg]")
     axes[1].set_ylabel("target yaw rate [deg/s]")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s] (vertical lines: contacts; solid: collision model, dashed: "
+                       "compliant)")
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=9)

@@ -28,7 +28,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
-from pitsim.plots import save_figure  # noqa: E402
+from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.simulate import (  # noqa: E402
     Result,
     contact_counts,
@@ -164,11 +164,8 @@ def _responses(results: dict[str, Result], severity: str, number: int, out: Path
                                      "target sideslip angle (unwrapped) [deg]",
                                      "driver steering-wheel angle [deg]"), strict=True):
         for esc in ("on", "off"):
-            for n, c in enumerate(results[esc].contacts):
-                ax.axvline(c.time, color=COLORS[esc], lw=1.0, alpha=0.8,
-                           ls="-" if c.model == "collision_model" else "--",
-                           label=f"contacts, ESC {esc}" if n == 0 and ax is axes[0, 0]
-                           else None)
+            mark_contacts(ax, results[esc].contacts, COLORS[esc],
+                          f"contacts, ESC {esc}" if ax is axes[0, 0] else None)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

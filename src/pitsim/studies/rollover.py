@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
-from pitsim.plots import save_figure  # noqa: E402
+from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
@@ -113,6 +113,8 @@ def _plot_series(series: dict, out: Path) -> None:
         axes[0].plot(t[keep], result.load_transfer[keep], color=color, label=vehicle)
         axes[1].plot(t[keep], np.degrees(result.target.roll_angle[keep]), color=color,
                      label=vehicle)
+        for ax in axes:
+            mark_contacts(ax, result.contacts, color)
     for y in (1.0, -1.0):
         axes[0].axhline(y, color="k", lw=1.0)
     speed = TIME_SERIES_CASE["speed"] / MPH
@@ -120,7 +122,8 @@ def _plot_series(series: dict, out: Path) -> None:
                       f"$\\mu_R$ = {TIME_SERIES_CASE['road_friction']:g}")
     axes[0].set_ylabel("load transfer ratio [-]")
     axes[1].set_ylabel("roll angle [deg]")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s] (vertical lines: contacts; solid: collision model, dashed: "
+                       "compliant)")
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=9)

@@ -279,3 +279,17 @@ def test_run_help_lists_the_new_keys_and_a_late_recontact_warns_once(tmp_path):
         assert len(lines) == (1 if warned else 0), proc.stderr
         if warned:
             assert "15.55, 16.88 s" in lines[0]
+
+
+def test_the_example_with_tables_runs():
+    """examples/pit_closing_brake.toml: a 5 mph closing speed, a steering table, a braking
+    pursuer and a braking target."""
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "pit_closing_brake.toml"
+    result = simulate(load_scenario(path))
+    mph = 0.44704
+    assert result.pursuer.vx[0] == pytest.approx(50 * mph)  # [m/s]
+    assert result.target.vx[0] == pytest.approx(45 * mph)
+    assert result.pursuer.steer[0] == 0.0
+    assert late_recontact_warning(result.contacts) is None

@@ -101,9 +101,14 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
     ax.set_xlabel("X along the road [m]")
     ax.set_ylabel("Y [m]")
     m = result.metrics
+    steering = (f"steering {np.degrees(s.steering_rate):.0f} deg/s"
+                if s.pursuer_inputs is None or s.pursuer_inputs.steering_wheel_angle is None
+                else "steering by table")
+    pursuer = "" if s.pursuer_speed in (None, s.speed) else \
+        f" (pursuer {s.pursuer_speed / 0.44704:.0f} mph)"
     ax.set_title(
-        f"PIT at {s.speed:.2f} m/s ({s.speed / 0.44704:.0f} mph), clearance "
-        f"{s.lateral_clearance:g} m, steering {np.degrees(s.steering_rate):.0f} deg/s: "
+        f"PIT at {s.speed:.2f} m/s ({s.speed / 0.44704:.0f} mph){pursuer}, clearance "
+        f"{s.lateral_clearance:g} m, {steering}, after the hit: {s.pursuer_after_contact}: "
         f"index {np.degrees(m.yaw_rate_index_rad_s):.0f} deg/s, target heading change "
         f"{np.degrees(m.heading_change_rad):.0f} deg, outlines every {interval:.2f} s")
     ax.grid(alpha=0.3)

@@ -293,3 +293,16 @@ def test_the_example_with_tables_runs():
     assert result.target.vx[0] == pytest.approx(45 * mph)
     assert result.pursuer.steer[0] == 0.0
     assert late_recontact_warning(result.contacts) is None
+
+
+def test_a_target_steering_after_the_hit_keeps_the_aligned_start(nominal):
+    """A target steering table (from 3 s, after the hit) switches the contact search to the
+    outlines; with the start left aligned the first contact is the nominal one, at the
+    pursuer's corner (as with an explicit start)."""
+    steered = simulate(Scenario(target_inputs={"time": [0.0, 3.0, 3.5],
+                                               "steering_wheel_angle": [0.0, 0.0, 60.0]}))
+    assert steered.contacts[0].time == pytest.approx(nominal.contacts[0].time, abs=2e-4)
+    assert steered.pursuer.X[0] == pytest.approx(nominal.pursuer.X[0], abs=1e-9)  # [m]
+    after = steered.time > 3.5
+    ratio = steered.target_vehicle.steering_ratio
+    assert np.degrees(steered.target.steer[after]) * ratio == pytest.approx(60.0)

@@ -6,3 +6,5 @@ from numba import njit
 # solve detect and report) instead of raising ZeroDivisionError deep inside the core
 JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 jit = njit(**JIT_OPTIONS)
+# small helpers of the integrator's inner loop that take the input tables (arrays): inlined
+inline_jit = njit(inline="always", **JIT_OPTIONS)

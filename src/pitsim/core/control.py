@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pitsim.core._jit import jit
+from pitsim.core._jit import inline_jit, jit
 from pitsim.core.types import GRAVITY
 from pitsim.core.vehicle import wheel_loads
 
@@ -43,17 +43,34 @@ def no_tables() -> InputTables:
 
 
 @jit
-def has_table(tables, channel):
-    return tables.count[channel] > 0
+def table_array(tables):
+    """InputTables as one array, row c = (count, times..., values...) of channel c: what the
+    engine passes around (one array, so that the integrator's inner loop does not reference
+    count the three of InputTables at every access)."""
+    width = tables.time.shape[1]
+    out = np.zeros((N_CHANNELS, 1 + 2 * width))
+    for c in range(N_CHANNELS):
+        n = tables.count[c]
+        out[c, 0] = n
+        out[c, 1: 1 + n] = tables.time[c, :n]
+        out[c, 1 + n: 1 + 2 * n] = tables.value[c, :n]
+    return out
 
 
-@jit
-def table_value(tables, channel, time):
-    """The value of a table at ``time``, linear between its points; 0 for an absent one."""
-    n = tables.count[channel]
+@inline_jit
+def has_table(tab, channel):
+    """Whether channel has a table (tab: table_array)."""
+    return tab[channel, 0] > 0.0
+
+
+@inline_jit
+def table_value(tab, channel, time):
+    """The value of a table at ``time``, linear between its points; 0 for an absent one
+    (tab: table_array)."""
+    n = int(tab[channel, 0])
     if n == 0:
         return 0.0
-    return np.interp(time, tables.time[channel, :n], tables.value[channel, :n])
+    return np.interp(time, tab[channel, 1: 1 + n], tab[channel, 1 + n: 1 + 2 * n])
 
 
 @jit

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pitsim.core._jit import jit
+from pitsim.core._jit import inline_jit, jit
 from pitsim.core.contact import (
     clearance_eq2,
     corner_geometry,
@@ -46,7 +46,6 @@ from pitsim.core.control import (
     TARGET_BRAKE,
     TARGET_STEER,
     TARGET_THROTTLE,
-    InputTables,
     abs_pressures,
     brake_pressure_for,
     driver_steering,
@@ -55,6 +54,7 @@ from pitsim.core.control import (
     has_table,
     ramp_steering,
     rate_limited,
+    table_array,
     table_value,
 )
 from pitsim.core.impact import (
@@ -211,7 +211,7 @@ def _toward(value, goal, change):
     return min(goal, value + change)
 
 
-@jit
+@inline_jit
 def _pursuer_plan(time, scenario, params, tables):
     """The pursuer's road-wheel angle [rad] as planned: its steering table if it has one,
     else the ramp of Eq. 1 towards the target."""
@@ -221,7 +221,7 @@ def _pursuer_plan(time, scenario, params, tables):
                          params.steering_ratio, params.max_steering_wheel_angle)
 
 
-@jit
+@inline_jit
 def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time, away=0.0):
     """Road-wheel angle of the pursuer: the plan (_pursuer_plan), then after the first
     contact (contact_time = inf before it is known) as ``pursuer_action`` says: continue,
@@ -302,7 +302,7 @@ def _update_controls(controls, out, k, t, y, contact_time, scenario, target_para
     return Controls(driver_steer, target_pressures, pursuer_pressures, evade_side)
 
 
-@jit
+@inline_jit
 def _with_table_brake(pressures, tables, channel, time, params):
     """Controller pressures plus the table's deceleration demand on all four wheels."""
     if not has_table(tables, channel):
@@ -311,7 +311,7 @@ def _with_table_brake(pressures, tables, channel, time, params):
     return (pressures[0] + p, pressures[1] + p, pressures[2] + p, pressures[3] + p)
 
 
-@jit
+@inline_jit
 def _table_drive(tables, channel, time, params):
     """Traction demand [N] of a throttle table: M x the demanded acceleration."""
     if not has_table(tables, channel):
@@ -320,7 +320,7 @@ def _table_drive(tables, channel, time, params):
         0.0, table_value(tables, channel, time))
 
 
-@jit
+@inline_jit
 def _car_inputs(time, controls, scenario, target_params, pursuer_params, tables,
                 contact_time):
     """Both cars' inputs at a time after the first contact, in the documented order: the
@@ -420,11 +420,11 @@ def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_pa
 
 
 @jit
-def _pair_derivatives(target, pursuer, time, crush, scenario, coefficients, target_params,
-                      pursuer_params, options, contact_time, controls, tables):
-    """Both cars' 4-DOF derivatives (VehicleStates); crush < 0: no contact in this step."""
-    target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = _car_inputs(
-        time, controls, scenario, target_params, pursuer_params, tables, contact_time)
+def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, target_params,
+                      pursuer_params, options):
+    """Both cars' 4-DOF derivatives (VehicleStates) under ``inputs`` (_car_inputs at this
+    time); crush < 0: no contact in this step."""
+    target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = inputs
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
         fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
@@ -476,22 +476,20 @@ def _rk4_sum(s, k1, k2, k3, k4, h):
 
 
 @jit
-def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_params, options,
-              contact_time, controls, tables):
-    """One classical RK4 step of both cars' 4-DOF models with the compliant contact; the
-    controllers' outputs are held over the step, the tables follow time."""
+def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_params,
+              pursuer_params, options):
+    """One classical RK4 step of both cars' 4-DOF models with the compliant contact; start,
+    middle, end: both cars' inputs (_car_inputs) at the beginning, middle and end of the step
+    (the controllers' outputs held, the tables following time)."""
     t0, p0 = _unpack(y)
-    a1, b1 = _pair_derivatives(t0, p0, time, crush, scenario, coefficients, target_params,
-                               pursuer_params, options, contact_time, controls, tables)
-    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), time + 0.5 * h,
-                               crush, scenario, coefficients, target_params, pursuer_params,
-                               options, contact_time, controls, tables)
-    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), time + 0.5 * h,
-                               crush, scenario, coefficients, target_params, pursuer_params,
-                               options, contact_time, controls, tables)
-    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), time + h, crush, scenario,
-                               coefficients, target_params, pursuer_params, options, contact_time,
-                               controls, tables)
+    a1, b1 = _pair_derivatives(t0, p0, start, crush, scenario, coefficients, target_params,
+                               pursuer_params, options)
+    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), middle, crush,
+                               scenario, coefficients, target_params, pursuer_params, options)
+    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), middle, crush,
+                               scenario, coefficients, target_params, pursuer_params, options)
+    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, crush, scenario,
+                               coefficients, target_params, pursuer_params, options)
     return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
 
 
@@ -501,7 +499,7 @@ def _pair_rk4(y, time, h, crush, scenario, coefficients, target_params, pursuer_
 # brake, at most mu_R g: the 2-DOF model has no wheel loads).
 
 
-@jit
+@inline_jit
 def _bicycle_inputs(z, time, car, scenario, params, options, tables):
     """(road-wheel angle [rad], longitudinal acceleration [m/s^2]) of one car before the
     contact; car 0 is the target (its steering table or straight), 1 the pursuer."""
@@ -520,7 +518,7 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
     return steer, accel
 
 
-@jit
+@inline_jit
 def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
     steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
     dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
@@ -673,10 +671,14 @@ def _find_first_contact(scenario, target_params, pursuer_params, options, tables
         pre_t[k] = t
     zp = pre_zp[k].copy()
     zt = pre_zt[k].copy()
+    # Eq. 2 needs no target state: a straight target is filled in at the end
+    needed = outline or _target_moves(tables)
     t_limit = scenario.steer_start + scenario.max_time_to_contact
     while t < t_limit and k < len(pre_t) - 2:
         zp_new = _bicycle_rk4(zp, t, dt, 1, scenario, pursuer_params, options, tables)
-        zt_new = _target_before(zt, t, dt, scenario, target_params, options, tables)
+        zt_new = zt
+        if needed:
+            zt_new = _target_before(zt, t, dt, scenario, target_params, options, tables)
         h = dt
         hit = _contact_function(zt_new, zp_new, outline, scenario, target_params,
                                 pursuer_params) <= 0.0
@@ -685,20 +687,26 @@ def _find_first_contact(scenario, target_params, pursuer_params, options, tables
             while h - lo > EVENT_TIME_TOLERANCE:
                 mid = 0.5 * (lo + h)
                 zp_mid = _bicycle_rk4(zp, t, mid, 1, scenario, pursuer_params, options, tables)
-                zt_mid = _target_before(zt, t, mid, scenario, target_params, options, tables)
+                zt_mid = zt
+                if needed:
+                    zt_mid = _target_before(zt, t, mid, scenario, target_params, options,
+                                            tables)
                 if _contact_function(zt_mid, zp_mid, outline, scenario, target_params,
                                      pursuer_params) <= 0.0:
                     h = mid
                 else:
                     lo = mid
             zp_new = _bicycle_rk4(zp, t, h, 1, scenario, pursuer_params, options, tables)
-            zt_new = _target_before(zt, t, h, scenario, target_params, options, tables)
+            if needed:
+                zt_new = _target_before(zt, t, h, scenario, target_params, options, tables)
         zp = zp_new
         zt = zt_new
         t += h
         k += 1
         pre_zp[k] = zp
         pre_zt[k] = zt
+        if not needed:
+            pre_zt[k, 0] = scenario.speed * t
         pre_t[k] = t
         if hit:
             return True, k + 1
@@ -710,21 +718,32 @@ def _aligned_start(scenario, target_params, pursuer_params, options, tables, n_m
     """Where the pursuer starts (X of its CG, target's at 0) so that the two impact points
     (target_impact_offset, pursuer_impact_offset) meet at the first contact of Eq. 2, with
     the target's steering table left out; NaN if it never reaches the target."""
-    pre_t = np.empty(n_max)
-    pre_zt = np.zeros((n_max, 6))
-    pre_zp = np.zeros((n_max, 6))
-    pre_zt[0, 5] = scenario.speed
-    pre_zp[0, 1] = _start_y(scenario, target_params, pursuer_params)
-    pre_zp[0, 5] = scenario.pursuer_speed
-    count = tables.count.copy()
-    count[TARGET_STEER] = 0
+    pre_t, pre_zt, pre_zp = _pre_arrays(scenario, target_params, pursuer_params, 0.0, n_max)
+    straight = tables.copy()
+    straight[TARGET_STEER, 0] = 0.0
     found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options,
-                                       InputTables(tables.time, tables.value, count), False,
-                                       pre_t, pre_zt, pre_zp)
+                                       straight, False, pre_t, pre_zt, pre_zp)
     if not found:
         return np.nan
     return _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario, target_params,
                             pursuer_params)
+
+
+@jit
+def _pre_arrays(scenario, target_params, pursuer_params, x0, n_max):
+    """Times and both cars' bicycle states of the pre-impact stage, the start in row 0 (the
+    pursuer's CG at X = x0). np.empty: rows are written before they are read."""
+    pre_t = np.empty(n_max)
+    pre_zt = np.empty((n_max, 6))
+    pre_zp = np.empty((n_max, 6))
+    pre_t[0] = 0.0
+    pre_zt[0] = 0.0
+    pre_zt[0, 5] = scenario.speed
+    pre_zp[0] = 0.0
+    pre_zp[0, 0] = x0
+    pre_zp[0, 1] = _start_y(scenario, target_params, pursuer_params)
+    pre_zp[0, 5] = scenario.pursuer_speed
+    return pre_t, pre_zt, pre_zp
 
 
 @jit
@@ -763,14 +782,7 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     y = np.zeros(16)
     if not isfinite(x0):
         return STATUS_NO_CONTACT, 0, np.nan, y, geometry, 0.0
-    pre_t = np.empty(n_max)
-    pre_zt = np.zeros((n_max, 6))
-    pre_zp = np.zeros((n_max, 6))
-    pre_t[0] = 0.0
-    pre_zt[0, 5] = scenario.speed
-    pre_zp[0, 0] = x0
-    pre_zp[0, 1] = _start_y(scenario, target_params, pursuer_params)
-    pre_zp[0, 5] = scenario.pursuer_speed
+    pre_t, pre_zt, pre_zp = _pre_arrays(scenario, target_params, pursuer_params, x0, n_max)
     found, n_pre = _find_first_contact(scenario, target_params, pursuer_params, options,
                                        tables, outline, pre_t, pre_zt, pre_zp)
     if not found:
@@ -805,7 +817,7 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
 
 
-@jit
+@inline_jit
 def _target_table_steer(tables, time, params):
     """The target's road-wheel angle from its steering table [rad] (0 without one)."""
     if not has_table(tables, TARGET_STEER):
@@ -873,7 +885,6 @@ class EpisodeTracker(NamedTuple):
 
     n_contacts: int  # impulses written to the contact table
     episode: int
-    separated: bool  # the outlines were apart by separation_distance since the last impulse
     active: bool  # a compliant contact force acts
     start_time: float  # [s]
     start_closing: float  # [m/s]
@@ -882,35 +893,33 @@ class EpisodeTracker(NamedTuple):
     peak: float  # [N]
     force_x: float  # force of the last substep, for the trapezoid rule [N]
     force_y: float
-    start_y: np.ndarray  # packed state at the start
     peak_geometry: ContactGeometry
     peak_headings: tuple  # (target, pursuer) headings at the peak force [rad]
 
 
 @jit
-def _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force, crush, t_end, scenario):
+def _track_contact(tr, separated, start_y, contacts, t, hs, y_before, y, gap_before, force,
+                   crush, t_end, scenario):
     """Advance the tracker by one substep ending at t (force: the _compliant_force result at
-    y). A contact starts when the force appears (its onset located inside the substep) and
-    ends when the force vanishes or the run ends; it is then written to the contact table.
-    Returns (tracker, status)."""
+    y) in which a force acts or a contact is open; separated: the outlines were apart by
+    separation_distance since the last impulse. A contact starts when the force appears (its
+    onset located inside the substep) and ends when the force vanishes or the run ends; it is
+    then written to the contact table; start_y keeps the packed state at its start. Returns
+    (tracker, separated, status)."""
     fx, fy, fn, px, py, nx, ny, gap, vn = force
     n_contacts = tr.n_contacts
     episode = tr.episode
-    separated = tr.separated
     active = tr.active
     start_time = tr.start_time
     start_closing = tr.start_closing
     impulse_X = tr.impulse_X
     impulse_Y = tr.impulse_Y
     peak = tr.peak
-    start_y = tr.start_y
     peak_geometry = tr.peak_geometry
     peak_headings = tr.peak_headings
-    if gap + crush > scenario.separation_distance:
-        separated = True
     if fn > 0.0 and not active:
         if n_contacts >= scenario.max_contacts:
-            return tr, STATUS_TOO_MANY_CONTACTS
+            return tr, separated, STATUS_TOO_MANY_CONTACTS
         if separated:
             episode += 1
             separated = False
@@ -923,7 +932,7 @@ def _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force, crush, t
         if before < 0.0 < after:
             ramp = hs * after / (after - before)
         start_time = t - ramp
-        start_y = y_before
+        start_y[:] = y_before
         start_closing = vn
         impulse_X = 0.5 * ramp * fx
         impulse_Y = 0.5 * ramp * fy
@@ -942,9 +951,9 @@ def _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force, crush, t
                          start_closing, impulse_X, impulse_Y, start_y, y, t - start_time, peak,
                          peak_headings)
         n_contacts += 1
-    return EpisodeTracker(n_contacts, episode, separated, active, start_time, start_closing,
-                          impulse_X, impulse_Y, peak, fx, fy, start_y, peak_geometry,
-                          peak_headings), STATUS_OK
+    return EpisodeTracker(n_contacts, episode, active, start_time, start_closing, impulse_X,
+                          impulse_Y, peak, fx, fy, peak_geometry,
+                          peak_headings), separated, STATUS_OK
 
 
 @jit
@@ -956,8 +965,9 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
     dt = scenario.time_step
     n_max = len(out.time)
     t_end = t_first + scenario.duration_after_contact
-    tr = EpisodeTracker(1, 0, False, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, y.copy(),
-                        geometry, (0.0, 0.0))
+    tr = EpisodeTracker(1, 0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, geometry, (0.0, 0.0))
+    separated = False
+    start_y = y.copy()
     controls = NO_CONTROLS
     gap_now = gap
     next_control = t
@@ -986,8 +996,14 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
         for _ in range(substeps):
             y_before = y
             gap_before = gap
-            y = _pair_rk4(y, t, hs, step_crush, scenario, coefficients, target_params,
-                          pursuer_params, options, t_first, controls, tables)
+            start = _car_inputs(t, controls, scenario, target_params, pursuer_params, tables,
+                                t_first)
+            middle = _car_inputs(t + 0.5 * hs, controls, scenario, target_params,
+                                 pursuer_params, tables, t_first)
+            end = _car_inputs(t + hs, controls, scenario, target_params, pursuer_params,
+                              tables, t_first)
+            y = _pair_rk4(y, hs, step_crush, start, middle, end, scenario, coefficients,
+                          target_params, pursuer_params, options)
             t = t + hs
             for i in range(16):
                 if not isfinite(y[i]):
@@ -996,10 +1012,14 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
                                      pursuer_params)
             fn = force[2]
             gap = force[7]
-            tr, status = _track_contact(tr, contacts, t, hs, y_before, y, gap_before, force,
-                                        crush, t_end, scenario)
-            if status != STATUS_OK:
-                return status, k, tr.n_contacts
+            if gap + crush > scenario.separation_distance:
+                separated = True
+            if fn > 0.0 or tr.active:
+                tr, separated, status = _track_contact(tr, separated, start_y, contacts, t,
+                                                       hs, y_before, y, gap_before, force,
+                                                       crush, t_end, scenario)
+                if status != STATUS_OK:
+                    return status, k, tr.n_contacts
         gap_now = gap
         k += 1
         target_steer, pressures, drive, steer, _, _ = _car_inputs(
@@ -1014,8 +1034,10 @@ def run_maneuver(scenario, coefficients, target_params, pursuer_params, options,
     """Simulate one PIT maneuver; returns a RunOutput (see the module docstring).
 
     esc: EscParams of the target; driver: DriverParams of the target after the contact;
-    tables: InputTables of both cars (pitsim.core.control).
+    tables: InputTables of both cars (pitsim.core.control); the stages get them as one
+    array (control.table_array).
     """
+    tables = table_array(tables)
     n_max = int((scenario.steer_start + scenario.max_time_to_contact
                  + scenario.duration_after_contact + coefficients.duration)
                 / scenario.time_step) + 16

@@ -44,10 +44,11 @@ def no_tables() -> InputTables:
 
 @jit
 def table_array(tables):
-    """InputTables as one array, row c = (count, times..., values...) of channel c: what the
-    engine passes around (one array, so that the integrator's inner loop does not reference
-    count the three of InputTables at every access)."""
-    width = tables.time.shape[1]
+    """InputTables as one array, row c = (count, times..., values...) of channel c, as wide
+    as the longest table needs (one column without any table): what the engine passes
+    around (one array, so that the integrator's inner loop does not reference count the
+    three of InputTables at every access)."""
+    width = tables.count.max()  # 0: no table at all, a single column
     out = np.zeros((N_CHANNELS, 1 + 2 * width))
     for c in range(N_CHANNELS):
         n = tables.count[c]

@@ -217,24 +217,30 @@ def _pursuer_plan(time, scenario, params, tables):
     else the ramp of Eq. 1 towards the target."""
     if has_table(tables, PURSUER_STEER):
         return table_value(tables, PURSUER_STEER, time) / params.steering_ratio
+    return _ramp_plan(time, scenario, params)
+
+
+@inline_jit
+def _ramp_plan(time, scenario, params):
+    """The ramp of Eq. 1 towards the target (side), to the steering lock [rad]."""
     return ramp_steering(time, scenario.steer_start, scenario.side * scenario.steering_rate,
                          params.steering_ratio, params.max_steering_wheel_angle)
 
 
 @inline_jit
-def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time, away=0.0):
-    """Road-wheel angle of the pursuer: the plan (_pursuer_plan), then after the first
-    contact (contact_time = inf before it is known) as ``pursuer_action`` says: continue,
-    hold the angle reached, release it to centre at steering_rate; brake and evade hold it
-    for the reaction delay, then release it (brake) or turn it at steering_rate to
-    evade_angle on the side ``away`` (+1 left, -1 right; Controls.evade_side) (evade)."""
+def _pursuer_steer_from(time, plan, reached, scenario, pursuer_params, contact_time, away):
+    """Road-wheel angle of the pursuer from its planned angle now (plan) and at the first
+    contact (reached; contact_time = inf before it is known): the plan until the contact,
+    then as ``pursuer_action`` says: continue, hold the angle reached, release it to centre
+    at steering_rate; brake and evade hold it for the reaction delay, then release it
+    (brake) or turn it at steering_rate to evade_angle on the side ``away`` (+1 left, -1
+    right; Controls.evade_side) (evade)."""
     action = scenario.pursuer_action
     ratio = pursuer_params.steering_ratio
     if action == AFTER_HOLD:
-        return _pursuer_plan(min(time, contact_time), scenario, pursuer_params, tables)
+        return plan if time <= contact_time else reached
     if action == AFTER_CONTINUE or time <= contact_time:
-        return _pursuer_plan(time, scenario, pursuer_params, tables)
-    reached = _pursuer_plan(contact_time, scenario, pursuer_params, tables)
+        return plan
     if action == AFTER_RELEASE:
         return _toward(reached, 0.0, scenario.steering_rate * (time - contact_time) / ratio)
     react = contact_time + scenario.reaction_delay
@@ -244,6 +250,17 @@ def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time, away=0.
     if action == AFTER_BRAKE:
         return _toward(reached, 0.0, change)
     return _toward(reached, away * scenario.evade_angle / ratio, change)
+
+
+@jit
+def _pursuer_steer(time, scenario, pursuer_params, tables, contact_time):
+    """_pursuer_steer_from with the plan taken from the tables (outside the integrator)."""
+    plan = _pursuer_plan(time, scenario, pursuer_params, tables)
+    reached = plan
+    if time > contact_time:
+        reached = _pursuer_plan(contact_time, scenario, pursuer_params, tables)
+    return _pursuer_steer_from(time, plan, reached, scenario, pursuer_params, contact_time,
+                               0.0)
 
 
 class Controls(NamedTuple):
@@ -302,13 +319,32 @@ def _update_controls(controls, out, k, t, y, contact_time, scenario, target_para
     return Controls(driver_steer, target_pressures, pursuer_pressures, evade_side)
 
 
+@jit
+def _inputs_at(time, controls, reached, contact_time, scenario, target_params, pursuer_params,
+               tables):
+    """_car_inputs at ``time`` with the tables (if any) evaluated there."""
+    if tables.shape[1] == 1:  # no table at all (control.table_array)
+        values = (0.0, 0.0, 0.0, _ramp_plan(time, scenario, pursuer_params), 0.0, 0.0)
+    else:
+        values = _table_values(tables, time, scenario, target_params, pursuer_params)
+    return _car_inputs(time, values, controls, scenario, pursuer_params, reached,
+                       contact_time)
+
+
 @inline_jit
-def _with_table_brake(pressures, tables, channel, time, params):
-    """Controller pressures plus the table's deceleration demand on all four wheels."""
-    if not has_table(tables, channel):
-        return pressures
-    p = brake_pressure_for(table_value(tables, channel, time), params)
-    return (pressures[0] + p, pressures[1] + p, pressures[2] + p, pressures[3] + p)
+def _table_values(tables, time, scenario, target_params, pursuer_params):
+    """What the tables ask of both cars at ``time``: (target road-wheel angle [rad], target
+    brake pressure [Pa] on each wheel, target traction [N], the pursuer's planned road-wheel
+    angle (_pursuer_plan), its brake pressure, its traction); zeros for absent tables."""
+    target_steer = 0.0
+    if has_table(tables, TARGET_STEER):
+        target_steer = table_value(tables, TARGET_STEER, time) / target_params.steering_ratio
+    return (target_steer,
+            brake_pressure_for(table_value(tables, TARGET_BRAKE, time), target_params),
+            _table_drive(tables, TARGET_THROTTLE, time, target_params),
+            _pursuer_plan(time, scenario, pursuer_params, tables),
+            brake_pressure_for(table_value(tables, PURSUER_BRAKE, time), pursuer_params),
+            _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
 
 
 @inline_jit
@@ -321,25 +357,23 @@ def _table_drive(tables, channel, time, params):
 
 
 @inline_jit
-def _car_inputs(time, controls, scenario, target_params, pursuer_params, tables,
-                contact_time):
+def _add_pressure(pressures, p):
+    return (pressures[0] + p, pressures[1] + p, pressures[2] + p, pressures[3] + p)
+
+
+@inline_jit
+def _car_inputs(time, values, controls, scenario, pursuer_params, reached, contact_time):
     """Both cars' inputs at a time after the first contact, in the documented order: the
-    tables (continuous in time) plus the discrete controllers' held outputs. Returns
-    (target steer [rad], target pressures, target drive [N], pursuer steer, its pressures,
-    its drive)."""
-    target_steer = controls.driver_steer
-    if has_table(tables, TARGET_STEER):
-        target_steer += table_value(tables, TARGET_STEER, time) / target_params.steering_ratio
-    target_pressures = _with_table_brake(controls.target_pressures, tables, TARGET_BRAKE, time,
-                                         target_params)
-    target_drive = scenario.target_drive_force + _table_drive(tables, TARGET_THROTTLE, time,
-                                                              target_params)
-    pursuer_pressures = _with_table_brake(controls.pursuer_pressures, tables, PURSUER_BRAKE,
-                                          time, pursuer_params)
-    return (target_steer, target_pressures, target_drive,
-            _pursuer_steer(time, scenario, pursuer_params, tables, contact_time,
-                           controls.evade_side),
-            pursuer_pressures, _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
+    tables (values: _table_values at this time) plus the discrete controllers' held
+    outputs; reached: the pursuer's planned angle at the contact. Returns (target steer
+    [rad], target pressures, target drive [N], pursuer steer, its pressures, its drive)."""
+    target_steer, target_p, target_drive, plan, pursuer_p, pursuer_drive = values
+    return (controls.driver_steer + target_steer,
+            _add_pressure(controls.target_pressures, target_p),
+            scenario.target_drive_force + target_drive,
+            _pursuer_steer_from(time, plan, reached, scenario, pursuer_params, contact_time,
+                                controls.evade_side),
+            _add_pressure(controls.pursuer_pressures, pursuer_p), pursuer_drive)
 
 
 NEAR_GAP = 0.5  # [m], beyond this the recorded gap is a lower bound (bounding circles or axes)
@@ -507,7 +541,7 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
     if car == 0:
         steer = table_value(tables, TARGET_STEER, time) / params.steering_ratio
     else:
-        steer = _pursuer_steer(time, scenario, params, tables, inf)
+        steer = _pursuer_plan(time, scenario, params, tables)
     accel = 0.0
     if has_table(tables, first + 1) or has_table(tables, first + 2):
         limit = options.road_friction * GRAVITY
@@ -792,12 +826,15 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     if not outline:
         shift = _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario,
                                  target_params, pursuer_params)
+    moving = _target_moves(tables)
     for i in range(n_pre):
         ti = pre_t[i]
-        steer = _pursuer_steer(ti, scenario, pursuer_params, tables, t_first)
+        steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
         target_steer = _target_table_steer(tables, ti, target_params)
-        y = _pack(_bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0),
-                  _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift))
+        target = VehicleState(pre_zt[i, 0], 0.0, 0.0, scenario.speed, 0.0, 0.0, 0.0, 0.0)
+        if moving:
+            target = _bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0)
+        y = _pack(target, _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift))
         gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
         _record(out, i, ti, y, target_steer, steer, gap, 0.0, NO_BRAKING, 0.0)
     target, pursuer = _unpack(y)
@@ -969,6 +1006,7 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
     separated = False
     start_y = y.copy()
     controls = NO_CONTROLS
+    reached = _pursuer_plan(t_first, scenario, pursuer_params, tables)
     gap_now = gap
     next_control = t
     while t < t_end - 1e-12 and k < n_max - 2:
@@ -996,12 +1034,12 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
         for _ in range(substeps):
             y_before = y
             gap_before = gap
-            start = _car_inputs(t, controls, scenario, target_params, pursuer_params, tables,
-                                t_first)
-            middle = _car_inputs(t + 0.5 * hs, controls, scenario, target_params,
-                                 pursuer_params, tables, t_first)
-            end = _car_inputs(t + hs, controls, scenario, target_params, pursuer_params,
-                              tables, t_first)
+            start = _inputs_at(t, controls, reached, t_first, scenario, target_params,
+                               pursuer_params, tables)
+            middle = _inputs_at(t + 0.5 * hs, controls, reached, t_first, scenario,
+                                target_params, pursuer_params, tables)
+            end = _inputs_at(t + hs, controls, reached, t_first, scenario, target_params,
+                             pursuer_params, tables)
             y = _pair_rk4(y, hs, step_crush, start, middle, end, scenario, coefficients,
                           target_params, pursuer_params, options)
             t = t + hs
@@ -1022,8 +1060,8 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
                     return status, k, tr.n_contacts
         gap_now = gap
         k += 1
-        target_steer, pressures, drive, steer, _, _ = _car_inputs(
-            t, controls, scenario, target_params, pursuer_params, tables, t_first)
+        target_steer, pressures, drive, steer, _, _ = _inputs_at(
+            t, controls, reached, t_first, scenario, target_params, pursuer_params, tables)
         _record(out, k, t, y, target_steer, steer, gap, fn, pressures, drive)
     return STATUS_OK, k, tr.n_contacts
 

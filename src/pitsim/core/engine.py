@@ -1123,12 +1123,6 @@ def _finish(out, status, n_samples, n_contacts, first_contact_time):
 
 
 @jit
-def out_row(out, k):
-    """The packed state of sample k of a RunOutput."""
-    return _pack(out.target[k], out.pursuer[k])
-
-
-@jit
 def _close_compliant(contacts, k, start_time, episode, geometry, closing, impulse_X, impulse_Y,
                      y_start, y_end, duration, peak, headings):
     """Write a finished compliant contact: its impulse in both body frames (at the headings

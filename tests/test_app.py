@@ -139,7 +139,7 @@ def test_the_saved_toml_reproduces_the_run_through_pitsim_run(tmp_path):
     page = Explorer()
     page.load_toml(b'speed = "50 mph"\nsteering_rate = 300\n', "mine.toml")
     set_control(page, "lateral_clearance", 1.1)
-    set_control(page, "pursuer_steering_after_contact", "hold")
+    set_control(page, "pursuer_after_contact", "hold")
     set_control(page, "road_friction", 0.7)
     path = tmp_path / "saved.toml"
     path.write_text(page.scenario_text())

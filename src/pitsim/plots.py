@@ -47,13 +47,23 @@ def contact_marks(result) -> list[tuple[float, float]]:
     return marks
 
 
+def mark_contacts(ax, contacts, color, label: str | None = None) -> None:
+    """A vertical line at the start of every contact on a time axis: solid for the collision
+    model's, dashed for the compliant ones."""
+    for n, c in enumerate(contacts):
+        ax.axvline(c.time, color=color, lw=1.0, alpha=0.8,
+                   ls="-" if c.model == "collision_model" else "--",
+                   label=label if n == 0 else None)
+
+
 def _contact_windows(result):
     return [(c.time, c.time + c.duration) for c in result.contacts]
 
 
 def plot_trajectory(result, path: str | Path, interval: float | None = None) -> Path:
     """Top view: both cars' outlines at intervals from just before steering to the end,
-    their CG paths, and the contacts (stars)."""
+    their CG paths, and every contact, numbered (star: the collision model's first contact,
+    diamonds: the compliant ones)."""
     s = result.scenario
     t0 = max(0.0, s.steer_start - 0.4)
     shown = result.time >= t0
@@ -86,18 +96,28 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
             if track is result.target:
                 ax.annotate(f"{t:.1f}s", (track.X[i], track.Y[i]), fontsize=7,
                             color="0.35", ha="center", va="center")
-    for n, (X, Y) in enumerate(contact_marks(result)):
-        ax.plot(X, Y, marker="*", ms=16, color=CONTACT_COLOR, mec="k", zorder=5,
-                label="contact" if n == 0 else None)
+    labelled = set()
+    for (X, Y), c in zip(contact_marks(result), result.contacts, strict=True):
+        collision = c.model == "collision_model"
+        label = "contact (collision model)" if collision else "contact (compliant)"
+        ax.plot(X, Y, marker="*" if collision else "D", ms=16 if collision else 9,
+                color=CONTACT_COLOR, mec="k", zorder=5,
+                label=None if label in labelled else label)
+        labelled.add(label)
         ax.annotate(f"{n + 1}", (X, Y), xytext=(6, 6), textcoords="offset points",
                     fontsize=9, weight="bold")
     ax.set_aspect("equal")
     ax.set_xlabel("X along the road [m]")
     ax.set_ylabel("Y [m]")
     m = result.metrics
+    steering = (f"steering {np.degrees(s.steering_rate):.0f} deg/s"
+                if s.pursuer_inputs is None or s.pursuer_inputs.steering_wheel_angle is None
+                else "steering by table")
+    pursuer = "" if s.pursuer_speed in (None, s.speed) else \
+        f" (pursuer {s.pursuer_speed / 0.44704:.0f} mph)"
     ax.set_title(
-        f"PIT at {s.speed:.2f} m/s ({s.speed / 0.44704:.0f} mph), clearance "
-        f"{s.lateral_clearance:g} m, steering {np.degrees(s.steering_rate):.0f} deg/s: "
+        f"PIT at {s.speed:.2f} m/s ({s.speed / 0.44704:.0f} mph){pursuer}, clearance "
+        f"{s.lateral_clearance:g} m, {steering}, after the hit: {s.pursuer_after_contact}: "
         f"index {np.degrees(m.yaw_rate_index_rad_s):.0f} deg/s, target heading change "
         f"{np.degrees(m.heading_change_rad):.0f} deg, outlines every {interval:.2f} s")
     ax.grid(alpha=0.3)

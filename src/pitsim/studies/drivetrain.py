@@ -6,7 +6,8 @@ The traction (``pitsim.core.vehicle.drive_forces``, an open differential on each
 shares each tire's friction with its lateral force (the friction ellipse), so driving the rear
 wheels takes lateral capacity from the rear (oversteer) and driving the front ones from the
 front (understeer). The study runs the mild and the severe PIT of the ESC study at 50 mph,
-without ESC or driver, for several throttle demands (docs/drivetrain.md).
+without ESC or driver, for several throttle demands, the pursuer braking away after the hit
+(docs/drivetrain.md).
 """
 
 from __future__ import annotations
@@ -21,12 +22,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
-from pitsim.plots import save_figure  # noqa: E402
-from pitsim.simulate import simulate  # noqa: E402
+from pitsim.plots import mark_contacts, save_figure  # noqa: E402
+from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import write_cases  # noqa: E402
 
 MPH = 0.44704
-COMMON = {"speed": 50 * MPH, "pursuer_steering_after_contact": "release",
+COMMON = {"speed": 50 * MPH, "pursuer_after_contact": "brake",
           "duration_after_contact": 5.0}
 SEVERITY = {
     "mild": {"lateral_clearance": 0.3, "steering_rate": "120 deg/s"},
@@ -44,6 +45,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = []
+    warnings = []
     series = {}
     for severity, keys in SEVERITY.items():
         for throttle in throttles:
@@ -57,12 +59,21 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
                               "peak_yaw_rate_deg_s": math.degrees(m.peak_yaw_rate_rad_s),
                               "peak_j_m_s": m.peak_j_m_s, "spin_out": m.spin_out,
                               "final_speed_m_s": float(np.hypot(result.target.vx[-1],
-                                                                result.target.vy[-1]))})
+                                                                result.target.vy[-1])),
+                              "n_contacts": len(result.contacts),
+                              "last_contact_time_s": contact_counts(result)[
+                                  "last_contact_time_s"]})
+                warning = late_recontact_warning(
+                    result.contacts, f"{severity} PIT, throttle {throttle:g} m/s^2, "
+                    f"{drivetrain}")
+                if warning:
+                    warnings.append(warning)
                 if throttle == SERIES_THROTTLE or throttle == 0.0:
                     series[(severity, throttle, drivetrain)] = result
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
-               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases}
+               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases,
+               "warnings": warnings}
     write_cases(out, "drivetrain", summary, table_format)
     _plot_outcomes(cases, out)
     _plot_series(series, out)
@@ -105,10 +116,13 @@ def _plot_series(series: dict, out: Path) -> None:
         axes[0].plot(t[keep], heading[keep], style, color=color, label=label)
         axes[1].plot(t[keep], np.degrees(result.target.yaw_rate[keep]), style, color=color,
                      label=label)
+        for ax in axes:
+            mark_contacts(ax, result.contacts, color)
     axes[0].set_title(f"Severe PIT at 50 mph, throttle {SERIES_THROTTLE:g} m/s$^2$ held")
     axes[0].set_ylabel("target heading change [deg]")
     axes[1].set_ylabel("target yaw rate [deg/s]")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s] (vertical lines: contacts; solid: collision model, dashed: "
+                       "compliant)")
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=9)

@@ -88,17 +88,24 @@ def test_result_does_not_depend_on_chunking(reference, tmp_path):
                                   reference["peak_yaw_rate_rad_s"])
 
 
-def test_statistics_and_confidence_intervals(reference, tmp_path):
+@pytest.mark.parametrize("include_invalid", [False, True])
+def test_statistics_and_confidence_intervals(reference, tmp_path, include_invalid):
     run_montecarlo(samples(), 600, 7, tmp_path, FAST, chunk=100, progress=False, workers=2)
-    stats = statistics(tmp_path / "results.zarr", j_threshold=12.0)
-    j = reference["peak_j_m_s"]
+    stats = statistics(tmp_path / "results.zarr", j_threshold=12.0,
+                       include_invalid=include_invalid)
+    valid = reference["validity"] == 0
+    assert stats["invalid"] == int((~valid).sum())
+    assert sum(stats["invalid_reasons"].values()) >= stats["invalid"]
+    counted = np.ones_like(valid) if include_invalid else valid
+    assert stats["counted"] == int(counted.sum()) and stats["include_invalid"] == include_invalid
+    j = reference["peak_j_m_s"][counted]
     assert stats["metrics"]["peak_j_m_s"]["mean"] == pytest.approx(j.mean())
     share = float((j > 12.0).mean())
     lo, hi = stats["p_peak_j_above"]["ci95"]
     assert stats["p_peak_j_above"]["estimate"] == pytest.approx(share)
     assert lo <= share <= hi
     for flag in ("spin_out", "wheel_lift"):
-        share = float(reference[flag].mean())
+        share = float(reference[flag][counted].mean())
         assert stats[f"p_{flag}"]["estimate"] == pytest.approx(share)
         lo, hi = stats[f"p_{flag}"]["ci95"]
         assert lo <= share <= hi

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import math
 import os
@@ -40,7 +39,12 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
                   help="Vehicle dynamics of the Precision Immobilization Technique (PIT).")
 
 
-def _fail(message: str, code: int = 2) -> None:
+BAD_INPUT = 2  # exit codes (README, "Exit codes")
+NO_RESULT = 3  # the physics gave no answer: no contact, a failed collision solve, ...
+INVALID_PHYSICS = 4  # results written, but the physics of the run is not valid
+
+
+def _fail(message: str, code: int = BAD_INPUT) -> None:
     for line in str(message).splitlines():
         print(f"error: {line}", file=sys.stderr)  # unwrapped: one problem, one line
     raise typer.Exit(code)
@@ -77,18 +81,12 @@ def _write_atomic(path: Path, writer) -> None:
 
 
 def _write_json(path: Path, data: dict) -> None:
+    from pitsim.studies import json_text
+
     def write(tmp: Path) -> None:
-        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        tmp.write_text(json_text(data))
 
     _write_atomic(path, write)
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    raise TypeError(f"cannot write {type(value)} to JSON")
 
 
 def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
@@ -121,6 +119,8 @@ def _summary_table(result) -> Table:
         ("spun out (|heading change| > 90 deg)", "yes" if m.spin_out else "no", ""),
         ("peak |load transfer ratio| (1: two-wheel lift)",
          f"{m.peak_load_transfer:.2f}" + (" LIFT" if m.wheel_lift else ""), ""),
+        ("physics valid (README: what valid means)",
+         "yes" if m.valid else f"NO: {m.invalid_reasons}", ""),
     ]
     for row in rows:
         table.add_row(*row)
@@ -149,8 +149,10 @@ def run(
             console.print("simulating (the first run compiles the core, ~20 s) ...",
                           style="dim")
         result = simulate(chosen)
-    except (ConfigError, SimulationError) as exc:
+    except ConfigError as exc:
         _fail(str(exc))
+    except SimulationError as exc:
+        _fail(str(exc), NO_RESULT)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -166,6 +168,10 @@ def run(
     if not quiet:
         console.print(_summary_table(result))
         console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")
+    if not result.metrics.valid:
+        print(f"warning: the physics of this run is not valid ({result.metrics.invalid_reasons})"
+              "; see README, 'What valid means'", file=sys.stderr)
+        raise typer.Exit(INVALID_PHYSICS)
 
 
 @app.command()
@@ -182,7 +188,9 @@ def impact(
     except ConfigError as exc:
         _fail(str(exc))
     if as_json:
-        console.print_json(json.dumps(result, default=_json_default))
+        from pitsim.studies import json_text
+
+        console.print_json(json_text(result))
         return
     table = Table(title=f"Collision model: {case}")
     table.add_column("quantity")
@@ -247,9 +255,11 @@ def study_grid(
         _interrupted(f"the finished cases are kept in {out}/; run the same command again "
                      "to continue")
     failed = int((dataset["error"].values != "").sum())
+    invalid = int((dataset["invalid_reasons"].values != "").sum())
     if not quiet:
-        console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
-                      "results.zarr, results.csv")
+        console.print(f"{dataset['error'].size} cases ({failed} without result, {invalid} "
+                      f"with invalid physics: see invalid_reasons) in {out}/: results.zarr, "
+                      "results.csv", highlight=False)
 
 
 @study_app.command("montecarlo")
@@ -277,6 +287,9 @@ def study_montecarlo(
     timeseries: Annotated[int, typer.Option(
         "--timeseries", metavar="N",
         help="also write the full time series of the first N cases (DIR/timeseries/)")] = 0,
+    include_invalid: Annotated[bool, typer.Option(
+        "--include-invalid", help="count the cases whose physics is not valid in the "
+                                  "statistics and plots too (default: left out)")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar or table")] = False,
 ) -> None:
     """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
@@ -302,9 +315,10 @@ def study_montecarlo(
             chosen = tuple(keys[:2]) if len(keys) >= 2 else None
         store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
                                progress=not quiet, workers=workers)
-        stats = statistics(store, j_threshold)  # --resume of a finished store redoes these
+        # --resume of a finished store redoes these
+        stats = statistics(store, j_threshold, include_invalid)
         _write_json(out / "statistics.json", stats)
-        plot_montecarlo(store, out, chosen)
+        plotted = plot_montecarlo(store, out, chosen, include_invalid=include_invalid)
         if timeseries > 0:
             write_case_timeseries(store, base, timeseries, out)
     except ConfigError as exc:
@@ -314,18 +328,31 @@ def study_montecarlo(
                      "same command and --resume")
     if quiet:
         return
-    p = stats["p_spin_out"]
-    q = stats["p_peak_j_above"]
-    lift = stats["p_wheel_lift"]
     console.print(f"{stats['succeeded']} of {stats['cases']} cases succeeded "
-                  f"({stats['failed']} without result)")
-    console.print(f"P(spin-out) = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
-                  f"{p['ci95'][1]:.4f}); P(peak J > {q['threshold_m_s']:g} m/s) = "
-                  f"{q['estimate']:.4f} (95 % CI {q['ci95'][0]:.4f}-{q['ci95'][1]:.4f})")
-    console.print(f"P(two-wheel lift) = {lift['estimate']:.4f} (95 % CI "
-                  f"{lift['ci95'][0]:.4f}-{lift['ci95'][1]:.4f})")
-    console.print(f"wrote {out}/results.zarr, statistics.json, histograms.png"
-                  + (", risk_map.png" if chosen else ""))
+                  f"({stats['failed']} without result); {stats['invalid']} with invalid "
+                  "physics, " + ("counted" if include_invalid else
+                                 "left out of the probabilities (--include-invalid counts "
+                                 "them)"), highlight=False)
+    if stats["invalid_reasons"]:
+        console.print("invalid: " + ", ".join(f"{reason} {count}" for reason, count in
+                                              stats["invalid_reasons"].items()),
+                      highlight=False)
+    if not stats["counted"]:
+        console.print("no case to count: no probabilities, no plots", highlight=False)
+    else:
+        console.print(f"over {stats['counted']} cases: "
+                      f"{_probability('P(spin-out)', stats['p_spin_out'])}; "
+                      + _probability(f"P(peak J > {stats['p_peak_j_above']['threshold_m_s']:g} "
+                                     "m/s)", stats["p_peak_j_above"]), highlight=False)
+        console.print(_probability("P(two-wheel lift)", stats["p_wheel_lift"]),
+                      highlight=False)
+    console.print(f"wrote {out}/results.zarr, statistics.json"
+                  + "".join(f", {p.name}" for p in plotted if p.suffix == ".png"))
+
+
+def _probability(label: str, p: dict) -> str:
+    return (f"{label} = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
+            f"{p['ci95'][1]:.4f})")
 
 
 @app.command()

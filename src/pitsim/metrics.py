@@ -6,15 +6,22 @@ run and a batch of a million give them identically; this module names them.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from pitsim.core.measures import SPIN_OUT_HEADING, RunSummary, run_summary, skid_spin_index
+from pitsim.core.measures import (
+    SPIN_OUT_HEADING,
+    VALIDITY_REASONS,
+    RunSummary,
+    run_summary,
+    skid_spin_index,
+)
 from pitsim.core.types import VehicleParams
 from pitsim.core.vehicle import steady_state_sideslip_weight
 
-__all__ = ["SPIN_OUT_HEADING", "Metrics", "index_j", "metrics_of", "yaw_weight"]
+__all__ = ["SPIN_OUT_HEADING", "Metrics", "index_j", "invalid_reasons", "metrics_of",
+           "validity_record", "yaw_weight"]
 
 
 def yaw_weight(vx: np.ndarray, params: VehicleParams) -> np.ndarray:
@@ -49,25 +56,67 @@ class Metrics:
     peak_load_transfer: float  # largest |LTR| of the target: 1 = the wheels of one side lift
     peak_load_transfer_time_s: float
     wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
+    impact_energy_gain_J: float  # largest rise of the pair's kinetic energy across the
+    # collision-model impact (negative: energy lost, as it must be)
+    min_normal_impulse_N_s: float  # smallest normal impulse of any contact (< 0: pulling)
+    max_roll_angle_rad: float  # largest |roll angle| of either car
+    energy_gain_after_impact_J: float  # largest rise of the pair's energy after the impact
+    validity: int  # 0: the physics is valid; else the bits of ``invalid_reasons``
+
+    @property
+    def valid(self) -> bool:
+        return self.validity == 0
+
+    @property
+    def invalid_reasons(self) -> str:
+        """Why the physics of this run is not valid ('' when it is), e.g.
+        'energy_created_at_impact; pulling_impulse'."""
+        return invalid_reasons(self.validity)
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """The fields, with ``valid`` and ``invalid_reasons`` as text after ``validity``."""
+        return {**asdict(self), "valid": self.valid, "invalid_reasons": self.invalid_reasons}
 
     @classmethod
     def from_summary(cls, summary) -> Metrics:
         """From a RunSummary (or a row of its values, in its field order)."""
-        values = [float(v) for v in summary]
-        for i in (9, 10):
-            values[i] = int(values[i])
-        values[12] = bool(values[12])
-        values[15] = bool(values[15])
-        return cls(*values)
+        values = {}
+        for f, v in zip(fields(cls), summary, strict=True):
+            values[f.name] = int(v) if f.type == "int" else bool(v) if f.type == "bool" \
+                else float(v)
+        return cls(**values)
 
 
 assert len(RunSummary._fields) == len(Metrics.__dataclass_fields__)
 
 
-def metrics_of(raw, target_params: VehicleParams, load_transfer: np.ndarray) -> Metrics:
+def invalid_reasons(validity: int) -> str:
+    """The reasons named by a validity bitmask, '; '-separated ('' for 0)."""
+    validity = int(validity)
+    return "; ".join(name for bit, name in VALIDITY_REASONS if validity & bit)
+
+
+def validity_record(metrics: Metrics) -> dict:
+    """The validity block of summary.json: the verdict, its reasons and the thresholds."""
+    from pitsim.core import measures as m
+
+    return {
+        "valid": metrics.valid,
+        "reasons": [r for r in metrics.invalid_reasons.split("; ") if r],
+        "thresholds": {
+            "impact_energy_tolerance": f"{m.ENERGY_TOLERANCE_FRACTION:g} x the pair's kinetic "
+                                       f"energy + {m.ENERGY_TOLERANCE_ABS:g} J",
+            "pulling_impulse_N_s": -m.PULL_TOLERANCE,
+            "crush_limit_m": m.CRUSH_LIMIT,
+            "roll_angle_limit_rad": m.ROLL_ANGLE_LIMIT,
+            "load_transfer_limit": m.LOAD_TRANSFER_LIMIT,
+        },
+        "see": "README, 'What valid means'",
+    }
+
+
+def metrics_of(raw, target_params: VehicleParams, pursuer_params: VehicleParams,
+               load_transfer: np.ndarray) -> Metrics:
     """Metrics of a successful core run (pitsim.core.engine.RunOutput); load_transfer: its
     target's LTR series (pitsim.core.measures.load_transfer_series)."""
-    return Metrics.from_summary(run_summary(raw, target_params, load_transfer))
+    return Metrics.from_summary(run_summary(raw, target_params, pursuer_params, load_transfer))

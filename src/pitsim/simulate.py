@@ -28,7 +28,7 @@ from pitsim.core.impact import (
 from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
-from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
+from pitsim.metrics import Metrics, index_j, metrics_of, validity_record, yaw_weight
 
 MAX_CONTACTS = 200
 
@@ -150,6 +150,7 @@ class Result:
         return {
             "pitsim_version": _version(),
             "metrics": self.metrics.as_dict(),
+            "validity": validity_record(self.metrics),
             "scenario": self.scenario.model_dump(),
             "scenario_units": "SI (m, s, kg, rad); speeds m/s, rates rad/s",
             "target_vehicle": self.target_vehicle.model_dump(),
@@ -256,7 +257,7 @@ def simulate(scenario: Scenario | None = None) -> Result:
     gap = raw.gap[:n].copy()
     options = inputs[2]
     load_transfer = load_transfer_series(raw, params, options)
-    metrics = metrics_of(raw, params, load_transfer)
+    metrics = metrics_of(raw, params, pursuer.params(), load_transfer)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
                   metrics, load_transfer)

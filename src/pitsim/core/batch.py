@@ -72,7 +72,7 @@ def run_batch(rows):
         raw = run_maneuver(maneuver, coefficients, target, pursuer, options, esc, driver)
         status[i] = raw.status
         if raw.status == 0:
-            s = run_summary(raw, target, load_transfer_series(raw, target, options))
+            s = run_summary(raw, target, pursuer, load_transfer_series(raw, target, options))
             for j in range(N_SUMMARY):
                 summaries[i, j] = s[j]
     return status, summaries

@@ -5,12 +5,60 @@ from typing import NamedTuple
 import numpy as np
 
 from pitsim.core._jit import jit
-from pitsim.core.engine import COL_DURATION, COL_EPISODE, COL_TARGET_POST_YAW_RATE, COL_TIME
-from pitsim.core.types import VehicleState
-from pitsim.core.vehicle import load_transfer_ratio, steady_state_sideslip_weight, tire_forces
+from pitsim.core.engine import (
+    COL_DURATION,
+    COL_EPISODE,
+    COL_TARGET_POST_YAW_RATE,
+    COL_TIME,
+    CONTACT_FIELDS,
+    MODEL_COLLISION,
+)
+from pitsim.core.types import GRAVITY, VehicleState
+from pitsim.core.vehicle import (
+    kinetic_energy,
+    load_transfer_ratio,
+    steady_state_sideslip_weight,
+    tire_forces,
+)
 
 SPIN_OUT_HEADING = np.pi / 2  # [rad], heading change beyond which the target has spun out
 WHEEL_LIFT_LTR = 1.0  # |LTR| at which the wheels of one side carry no load
+
+# --- validity of a run's physics (docs/design.md, "What valid means") ---------------------
+# Each reason is one bit of RunSummary.validity; 0 = valid. The thresholds and why:
+ENERGY_TOLERANCE_FRACTION = 1e-3  # of the pair's kinetic energy before the impact [-] ...
+ENERGY_TOLERANCE_ABS = 1.0  # ... plus this [J]: far above round-off, far below any real gain
+PULL_TOLERANCE = 1e-3  # [N s] a normal impulse below -this pulls the cars together
+CRUSH_LIMIT = 0.5  # [m] deepest outline overlap: the residual crush of cars in 50-60 km/h
+# side and oblique crash tests stays below ~0.45 m; deeper, the bodies would pass through
+# engine, wheels and pillars, which no contact model here describes
+ROLL_ANGLE_LIMIT = 0.2  # [rad] (11.5 deg) roll of either car beyond the linear roll model:
+# the suspension travel of a car (~0.15 m per wheel over a 1.6 m track) ends near there
+LOAD_TRANSFER_LIMIT = 1.5  # |LTR| of the target: lift (1) is the onset the model reports;
+# at 1.5 the lifted wheels would hold the car down with a quarter of its weight
+
+INVALID_IMPACT_ENERGY = 1  # the pair's kinetic energy rose across a collision-model impact
+INVALID_PULLING = 2  # a contact's normal impulse pulled the cars together (Pn < 0)
+INVALID_OVERLAP = 4  # the outlines overlapped beyond CRUSH_LIMIT
+INVALID_ROLL = 8  # roll or load transfer beyond the linear roll model's range
+INVALID_ENERGY_GAIN = 16  # without throttle, the pair gained energy after the first impact
+VALIDITY_REASONS = (
+    (INVALID_IMPACT_ENERGY, "energy_created_at_impact"),
+    (INVALID_PULLING, "pulling_impulse"),
+    (INVALID_OVERLAP, "overlap_beyond_crush_limit"),
+    (INVALID_ROLL, "roll_beyond_linear_model"),
+    (INVALID_ENERGY_GAIN, "energy_gained_without_power"),
+)
+
+_C = {name: i for i, name in enumerate(CONTACT_FIELDS)}
+COL_MODEL = _C["model"]
+COL_GAMMA = _C["gamma"]
+COL_IMPULSE_X = _C["impulse_x"]
+COL_IMPULSE_Y = _C["impulse_y"]
+COL_TARGET_PRE = _C["target_pre_vx"]  # vx, vy, yaw rate, roll rate follow in this order
+COL_TARGET_POST = _C["target_post_vx"]
+COL_PURSUER_PRE = _C["pursuer_pre_vx"]
+COL_PURSUER_POST = _C["pursuer_post_vx"]
 
 
 @jit
@@ -40,6 +88,13 @@ class RunSummary(NamedTuple):
     peak_load_transfer: float  # largest |LTR| of the target [-]
     peak_load_transfer_time: float  # [s]
     wheel_lift: float  # 1.0 when |LTR| reached 1 (two-wheel lift), else 0.0
+    impact_energy_gain: float  # largest rise of the pair's kinetic energy across a
+    # collision-model impact [J] (< 0: energy lost, as it must be)
+    min_normal_impulse: float  # smallest normal impulse Pn of any contact [N s]
+    max_roll_angle: float  # largest |roll angle| of either car [rad]
+    energy_gain_after_impact: float  # largest rise of the pair's mechanical energy above its
+    # value at the end of the first impact [J]
+    validity: float  # bitmask of the INVALID_* reasons; 0 = the physics is valid
 
 
 @jit
@@ -65,9 +120,62 @@ def load_transfer_series(raw, target_params, options):
 
 
 @jit
-def run_summary(raw, target_params, load_transfer):
+def mechanical_energy(row, params):
+    """Kinetic energy of the 4-DOF model plus the roll potential [J] of one VehicleState row.
+
+    The potential of Eq. 6's roll moment (m_R g h - K_s) phi is (K_s - m_R g h) phi^2 / 2;
+    with the kinetic energy of the mass matrix of Eqs. 4-6 (vehicle.kinetic_energy) this is
+    the energy that tires, dampers, brakes and contacts can only take away when no traction
+    is applied."""
+    stiffness = params.roll_stiffness - params.mass_rolling * params.roll_arm * GRAVITY
+    return kinetic_energy(row[3], row[4], row[5], row[6], params) \
+        + 0.5 * stiffness * row[7] * row[7]
+
+
+@jit
+def _contact_kinetic_energy(row, start, params):
+    return kinetic_energy(row[start], row[start + 1], row[start + 2], row[start + 3], params)
+
+
+@jit
+def _energy_tolerance(energy):
+    return ENERGY_TOLERANCE_FRACTION * abs(energy) + ENERGY_TOLERANCE_ABS
+
+
+@jit
+def impact_checks(raw, target_params, pursuer_params):
+    """(largest kinetic energy gain across a collision-model impact [J], smallest normal
+    impulse [N s], the validity bits they raise) from the contact rows of a RunOutput.
+
+    Kinetic energy from the pre/post velocities of both cars (vehicle.kinetic_energy); the
+    normal impulse Pn = P . n on the target, n the contact normal pursuer -> target (Eq. 12:
+    Pn >= 0, a contact only pushes)."""
+    gain = -np.inf
+    min_pn = np.inf
+    bits = 0
+    for i in range(raw.n_contacts):
+        row = raw.contacts[i]
+        pn = row[COL_IMPULSE_X] * np.cos(row[COL_GAMMA]) \
+            + row[COL_IMPULSE_Y] * np.sin(row[COL_GAMMA])
+        min_pn = min(min_pn, pn)
+        if pn < -PULL_TOLERANCE:
+            bits |= INVALID_PULLING
+        if row[COL_MODEL] == MODEL_COLLISION:
+            before = _contact_kinetic_energy(row, COL_TARGET_PRE, target_params) \
+                + _contact_kinetic_energy(row, COL_PURSUER_PRE, pursuer_params)
+            after = _contact_kinetic_energy(row, COL_TARGET_POST, target_params) \
+                + _contact_kinetic_energy(row, COL_PURSUER_POST, pursuer_params)
+            gain = max(gain, after - before)
+            if after - before > _energy_tolerance(before):
+                bits |= INVALID_IMPACT_ENERGY
+    return gain, min_pn, bits
+
+
+@jit
+def run_summary(raw, target_params, pursuer_params, load_transfer):
     """RunSummary of a RunOutput (pitsim.core.engine) whose status is OK; load_transfer: its
-    ``load_transfer_series``."""
+    ``load_transfer_series``. Its ``validity`` is 0 or the INVALID_* bits of the checks that
+    failed (the thresholds above; docs/design.md)."""
     n = raw.n_samples
     contacts = raw.contacts
     peak_yaw = 0.0
@@ -79,6 +187,7 @@ def run_summary(raw, target_params, load_transfer):
     peak_ltr = 0.0
     peak_ltr_time = raw.time[0]
     heading_0 = raw.target[0, 2]
+    max_roll = 0.0
     for k in range(n):
         ltr = abs(load_transfer[k])
         if ltr > peak_ltr:
@@ -98,13 +207,37 @@ def run_summary(raw, target_params, load_transfer):
             max_heading = heading
         if raw.gap[k] < min_gap:
             min_gap = raw.gap[k]
+        max_roll = max(max_roll, abs(raw.target[k, 7]), abs(raw.pursuer[k, 7]))
     last_end = 0.0
     episodes = 0.0
     for i in range(raw.n_contacts):
         last_end = max(last_end, contacts[i, COL_TIME] + contacts[i, COL_DURATION])
         episodes = max(episodes, contacts[i, COL_EPISODE] + 1.0)
+    impact_gain, min_pn, bits = impact_checks(raw, target_params, pursuer_params)
+    # after the first impact: the pair's energy may only fall while no traction is applied
+    window_end = contacts[0, COL_TIME] + contacts[0, COL_DURATION] - 1e-9
+    reference = np.nan
+    energy_gain = 0.0
+    powered = False
+    for k in range(n):
+        if raw.time[k] < window_end:
+            continue
+        powered = powered or raw.drive_force[k] > 0.0
+        energy = mechanical_energy(raw.target[k], target_params) \
+            + mechanical_energy(raw.pursuer[k], pursuer_params)
+        if np.isnan(reference):
+            reference = energy
+        energy_gain = max(energy_gain, energy - reference)
+    if not powered and energy_gain > _energy_tolerance(reference):
+        bits |= INVALID_ENERGY_GAIN
+    overlap = max(0.0, -min_gap)
+    if overlap > CRUSH_LIMIT:
+        bits |= INVALID_OVERLAP
+    if max_roll > ROLL_ANGLE_LIMIT or peak_ltr > LOAD_TRANSFER_LIMIT:
+        bits |= INVALID_ROLL
     return RunSummary(contacts[0, COL_TARGET_POST_YAW_RATE], peak_yaw, peak_yaw_time,
                       raw.target[n - 1, 2] - heading_0, max_heading, peak_j, peak_j_time,
                       raw.first_contact_time, last_end, episodes, float(raw.n_contacts),
-                      max(0.0, -min_gap), 1.0 if max_heading > SPIN_OUT_HEADING else 0.0,
-                      peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0)
+                      overlap, 1.0 if max_heading > SPIN_OUT_HEADING else 0.0,
+                      peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0,
+                      impact_gain, min_pn, max_roll, energy_gain, float(bits))

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
-from pitsim.studies import write_cases  # noqa: E402
+from pitsim.studies import count_invalid, validity_columns, write_cases  # noqa: E402
 
 MPH = 0.44704
 COMMON = {"speed": 50 * MPH, "pursuer_steering_after_contact": "release",
@@ -57,12 +57,14 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
                               "peak_yaw_rate_deg_s": math.degrees(m.peak_yaw_rate_rad_s),
                               "peak_j_m_s": m.peak_j_m_s, "spin_out": m.spin_out,
                               "final_speed_m_s": float(np.hypot(result.target.vx[-1],
-                                                                result.target.vy[-1]))})
+                                                                result.target.vy[-1])),
+                              **validity_columns(m)})
                 if throttle == SERIES_THROTTLE or throttle == 0.0:
                     series[(severity, throttle, drivetrain)] = result
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
-               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases}
+               "scenario": {**COMMON, "severity": SEVERITY}, **count_invalid(cases),
+               "cases": cases}
     write_cases(out, "drivetrain", summary)
     _plot_outcomes(cases, out)
     _plot_series(series, out)

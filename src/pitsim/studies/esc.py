@@ -10,7 +10,6 @@ steering after the contact. Contact at about 14 s, after straight driving, as in
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import Result, simulate  # noqa: E402
+from pitsim.studies import json_text, validity_columns  # noqa: E402
 
 MPH = 0.44704
 COMMON = {
@@ -65,6 +65,7 @@ def case_summary(result: Result) -> dict:
         "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
         "first_contact_time_s": m.first_contact_time_s,
         "peak_brake_pressure_bar": float(result.brake_pressure.max() / 1e5),
+        **validity_columns(m),
         "impact": {
             "speed_m_s": s.speed,
             "lateral_clearance_m": s.lateral_clearance,
@@ -156,7 +157,7 @@ def esc_study(out: str | Path, animate: bool = False) -> dict:
         figures += _trajectories(pair, sev, traj, out)
         figures += _responses(pair, sev, resp, out)
     tmp = out / ".esc_summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    tmp.write_text(json_text(summary))
     tmp.replace(out / "esc_summary.json")
     if animate:
         from pitsim.animate import animate_run

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
-from pitsim.metrics import Metrics
+from pitsim.metrics import Metrics, invalid_reasons
 from pitsim.progress import CasesProgress
 from pitsim.units import from_si
 
@@ -234,6 +234,7 @@ def grid_dataset(axes, cases, finished, base):
     shape = tuple(len(a.values) for a in axes)
     data = {name: np.full(shape, np.nan) for name in METRIC_NAMES}
     errors = np.full(shape, "", dtype=object)
+    reasons = np.full(shape, "", dtype=object)
     coords: dict[str, list] = {a.key: [None] * len(a.values) for a in axes}
     for index, scenario in cases:
         for axis, i in zip(axes, index, strict=True):
@@ -244,9 +245,13 @@ def grid_dataset(axes, cases, finished, base):
             continue
         for name in METRIC_NAMES:
             data[name][index] = float(record["metrics"][name])
+        reasons[index] = invalid_reasons(record["metrics"]["validity"])
     dims = [a.key for a in axes]
     variables = {name: (dims, values, {"units": _metric_unit(name)})
                  for name, values in data.items()}
+    variables["invalid_reasons"] = (dims, reasons.astype(str), {
+        "description": "why the physics of a case is not valid ('' valid; README, "
+                       "'What valid means')"})
     variables["error"] = (dims, errors.astype(str), {"description": "why a case has no result"})
     coordinates = {}
     for key in dims:
@@ -260,8 +265,8 @@ def grid_dataset(axes, cases, finished, base):
 
 
 def _metric_unit(name: str) -> str:
-    for suffix, unit in (("_rad_s", "rad/s"), ("_rad", "rad"), ("_m_s", "m/s"), ("_s", "s"),
-                         ("_m", "m")):
+    for suffix, unit in (("_rad_s", "rad/s"), ("_rad", "rad"), ("_m_s", "m/s"), ("_N_s", "N s"),
+                         ("_s", "s"), ("_m", "m"), ("_J", "J")):
         if name.endswith(suffix):
             return unit
     return "1"
@@ -305,12 +310,12 @@ def write_results(dataset, out: Path) -> None:
             value = dataset[d].values[point[d]]
             row[d] = display_values(d, [value])[0] if isinstance(value, float | np.floating) \
                 else value
-        for name in (*METRIC_NAMES, "error"):
+        for name in (*METRIC_NAMES, "invalid_reasons", "error"):
             value = dataset[name].isel(point).values.item()
             row[name] = value
         rows.append(row)
     header = [f"{d}_{_display_unit(d)}" if _display_unit(d) else d for d in dims]
-    header += [*METRIC_NAMES, "error"]
+    header += [*METRIC_NAMES, "invalid_reasons", "error"]
     csv_tmp = out / ".results.csv.tmp"
     import csv
 

@@ -322,10 +322,12 @@ def _warm_up() -> None:
 
 # --- statistics and plots ----------------------------------------------------------------
 
-def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion (Wilson, JASA 22, 1927)."""
+def wilson_interval(successes: int, trials: int, z: float = 1.959964
+                    ) -> tuple[float, float] | tuple[None, None]:
+    """95 % Wilson score interval of a binomial proportion (Wilson, JASA 22, 1927); (None,
+    None) without trials (JSON null: there is no estimate)."""
     if trials == 0:
-        return (math.nan, math.nan)
+        return (None, None)
     p = successes / trials
     centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) \
@@ -335,17 +337,46 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     return (low, high)
 
 
-def statistics(store: str | Path, j_threshold: float) -> dict:
+def counted_cases(group, include_invalid: bool = False) -> np.ndarray:
+    """Which cases of a case store enter the statistics: those that succeeded and, unless
+    ``include_invalid``, whose physics is valid (metrics.Metrics.validity == 0)."""
+    ok = group["status"][:] == 0
+    if not include_invalid:
+        ok &= group["validity"][:] == 0
+    return ok
+
+
+def statistics(store: str | Path, j_threshold: float, include_invalid: bool = False) -> dict:
     """Distribution of every metric, the probability of spin-out, of two-wheel lift and of J
-    above a threshold [m/s], with 95 % confidence intervals, over the finished cases."""
+    above a threshold [m/s], with 95 % confidence intervals, over the finished cases whose
+    physics is valid (all that succeeded with ``include_invalid``). Without any counted case
+    the estimates are None (null in JSON)."""
     import zarr
 
+    from pitsim.metrics import invalid_reasons
+
+    if not math.isfinite(j_threshold):
+        raise ConfigError(f"--j-threshold {j_threshold}: must be a finite number of m/s")
     group = zarr.open_group(str(store), mode="r")
     status = group["status"][:]
-    ok = status == 0
+    succeeded = status == 0
+    validity = group["validity"][:]
+    invalid = succeeded & (validity != 0)
+    reasons: dict[str, int] = {}
+    for mask in validity[invalid]:
+        for reason in invalid_reasons(int(mask)).split("; "):
+            reasons[reason] = reasons.get(reason, 0) + 1
+    ok = counted_cases(group, include_invalid)
     n_ok = int(ok.sum())
     result = {"cases": int(len(status)), "finished": int((status >= 0).sum()),
-              "succeeded": n_ok, "failed": int((status > 0).sum()), "metrics": {}}
+              "succeeded": int(succeeded.sum()), "failed": int((status > 0).sum()),
+              "invalid": int(invalid.sum()), "invalid_reasons": reasons,
+              "include_invalid": include_invalid, "counted": n_ok,
+              "counted_cases": ("every case that succeeded, valid physics or not"
+                                if include_invalid else
+                                "the cases that succeeded with valid physics (README, "
+                                "'What valid means'); --include-invalid counts the others"),
+              "metrics": {}}
     for name in METRICS:
         values = group[name][:][ok]
         if not len(values):
@@ -358,19 +389,19 @@ def statistics(store: str | Path, j_threshold: float) -> dict:
             "max": float(values.max())}
     for flag in ("spin_out", "wheel_lift"):
         count = int(group[flag][:][ok].sum())
-        result[f"p_{flag}"] = {"estimate": count / n_ok if n_ok else math.nan,
+        result[f"p_{flag}"] = {"estimate": count / n_ok if n_ok else None,
                                "ci95": wilson_interval(count, n_ok)}
     above = int((group["peak_j_m_s"][:][ok] > j_threshold).sum())
     result["p_peak_j_above"] = {"threshold_m_s": j_threshold,
-                                "estimate": above / n_ok if n_ok else math.nan,
+                                "estimate": above / n_ok if n_ok else None,
                                 "ci95": wilson_interval(above, n_ok)}
     return result
 
 
 def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, str] | None,
-                    bins: int = 12) -> list[Path]:
+                    bins: int = 12, include_invalid: bool = False) -> list[Path]:
     """Histograms of the main metrics and a risk map (probability of spin-out) over two
-    sampled inputs."""
+    sampled inputs, of the counted cases (``counted_cases``); none when no case counts."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -378,9 +409,11 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
     import zarr
 
     group = zarr.open_group(str(store), mode="r")
-    ok = group["status"][:] == 0
+    ok = counted_cases(group, include_invalid)
     out = Path(out)
     paths = []
+    if not ok.any():
+        return paths
     shown = (("yaw_rate_index_rad_s", "yaw-rate index [deg/s]", math.degrees(1.0)),
              ("peak_yaw_rate_rad_s", "peak |yaw rate| [deg/s]", math.degrees(1.0)),
              ("peak_j_m_s", "peak J [m/s]", 1.0),
@@ -392,7 +425,9 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
         ax.set_xlabel(label)
         ax.set_ylabel("cases")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Monte Carlo: {int(ok.sum())} cases", fontsize=11)
+    fig.suptitle(f"Monte Carlo: {int(ok.sum())} cases"
+                 + (" (invalid physics included)" if include_invalid else
+                    " with valid physics"), fontsize=11)
     for suffix in ("png", "svg"):
         path = out / f"histograms.{suffix}"
         fig.savefig(path, dpi=120)

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
-from pitsim.studies import write_cases  # noqa: E402
+from pitsim.studies import count_invalid, validity_columns, write_cases  # noqa: E402
 
 MPH = 0.44704
 VEHICLES = ("big_sedan", "suv")
@@ -55,13 +55,15 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
                               "peak_load_transfer": m.peak_load_transfer,
                               "peak_load_transfer_time_s": m.peak_load_transfer_time_s,
                               "wheel_lift": m.wheel_lift, "spin_out": m.spin_out,
-                              "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s)})
+                              "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
+                              **validity_columns(m)})
     series = {v: simulate(Scenario(target_vehicle=v, **TIME_SERIES_CASE)) for v in vehicles}
     summary = {
         "what": "peak |LTR| of the target under the nominal PIT; 1 = two-wheel lift",
         "static_stability_factor": {v: static_stability_factor(v) for v in vehicles},
         "quasi_static_limit": {f"{v}, mu={mu}": mu / static_stability_factor(v)
                                for v in vehicles for mu in frictions},
+        **count_invalid(cases),
         "cases": cases,
     }
     write_cases(out, "rollover", summary)

@@ -42,6 +42,15 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=N
 BAD_INPUT = 2  # exit codes (README, "Exit codes")
 NO_RESULT = 3  # the physics gave no answer: no contact, a failed collision solve, ...
 INVALID_PHYSICS = 4  # results written, but the physics of the run is not valid
+CANNOT_WRITE = 5  # an output cannot be written (permissions, a full disk, ...)
+
+
+def _cannot_write(exc: OSError) -> None:
+    """One line for an output that cannot be written, and exit CANNOT_WRITE."""
+    from pitsim.config import shown_name
+
+    where = f" {shown_name(exc.filename)}" if exc.filename else ""
+    _fail(f"cannot write{where}: {exc.strerror or exc}", CANNOT_WRITE)
 
 
 def _fail(message: str, code: int = BAD_INPUT) -> None:
@@ -153,18 +162,22 @@ def run(
         _fail(str(exc))
     except SimulationError as exc:
         _fail(str(exc), NO_RESULT)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
-    _write_json(out / "summary.json", result.summary())
-    _write_csv(out / "timeseries.csv", result.timeseries())
-    _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
-    _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
-    if animate:
-        from pitsim.animate import animate_run
+    from pitsim.studies import prepare_folder
 
-        _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+    try:
+        prepare_folder(out)
+        _write_json(out / "summary.json", result.summary())
+        _write_csv(out / "timeseries.csv", result.timeseries())
+        _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
+        _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+        if animate:
+            from pitsim.animate import animate_run
+
+            _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if not quiet:
         console.print(_summary_table(result))
         console.print(f"wrote {out}/summary.json, timeseries.csv, trajectory.png, states.png")
@@ -237,6 +250,8 @@ def study_grid(
         "--scheduler", help="run on a running dask scheduler, tcp://HOST:PORT")] = None,
     workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
     chunk: Annotated[int, typer.Option("--chunk", help="cases per dask task")] = 200,
+    fresh: Annotated[bool, typer.Option(
+        "--fresh", help="discard the finished cases in --out and start afresh")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
 ) -> None:
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
@@ -248,9 +263,11 @@ def study_grid(
         axes = [Axis.parse(v) for v in vary]
         base = dict(parse_assignment(a) for a in assignments or [])
         dataset = run_grid(axes, base, out, progress=not quiet, distributed=distributed,
-                           scheduler=scheduler, workers=workers, chunk=chunk)
+                           scheduler=scheduler, workers=workers, chunk=chunk, fresh=fresh)
     except ConfigError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     except KeyboardInterrupt:
         _interrupted(f"the finished cases are kept in {out}/; run the same command again "
                      "to continue")
@@ -279,6 +296,8 @@ def study_montecarlo(
     workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted study")] =
     False,
+    fresh: Annotated[bool, typer.Option(
+        "--fresh", help="discard the study in --out and start afresh")] = False,
     j_threshold: Annotated[float, typer.Option(
         "--j-threshold", help="report P(peak J above this) [m/s]")] = 15.0,
     risk_map: Annotated[str | None, typer.Option(
@@ -313,19 +332,27 @@ def study_montecarlo(
                                   f"({', '.join(keys)})")
         else:
             chosen = tuple(keys[:2]) if len(keys) >= 2 else None
+        if not math.isfinite(j_threshold):
+            raise ConfigError(f"--j-threshold {j_threshold}: must be a finite speed in m/s")
+        if timeseries < 0:
+            raise ConfigError(f"--timeseries {timeseries}: must be 0 or more cases")
         store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
-                               progress=not quiet, workers=workers)
+                               progress=not quiet, workers=workers, fresh=fresh)
         # --resume of a finished store redoes these
         stats = statistics(store, j_threshold, include_invalid)
         _write_json(out / "statistics.json", stats)
         plotted = plot_montecarlo(store, out, chosen, include_invalid=include_invalid)
-        if timeseries > 0:
-            write_case_timeseries(store, base, timeseries, out)
+        written = write_case_timeseries(store, base, timeseries, out) if timeseries > 0 else []
     except ConfigError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     except KeyboardInterrupt:
         _interrupted(f"the finished cases are kept in {out}/results.zarr; continue with the "
                      "same command and --resume")
+    if not stats["succeeded"]:
+        reasons = ", ".join(f"{why}: {count}" for why, count in stats["failed_reasons"].items())
+        _fail(f"none of the {stats['cases']} cases gave a result ({reasons})", NO_RESULT)
     if quiet:
         return
     console.print(f"{stats['succeeded']} of {stats['cases']} cases succeeded "
@@ -348,6 +375,9 @@ def study_montecarlo(
                       highlight=False)
     console.print(f"wrote {out}/results.zarr, statistics.json"
                   + "".join(f", {p.name}" for p in plotted if p.suffix == ".png"))
+    if timeseries > 0:
+        console.print(f"time series of {len(written)} of the first {timeseries} cases in "
+                      f"{out}/timeseries/ (cases without a result have none)", highlight=False)
 
 
 def _probability(label: str, p: dict) -> str:
@@ -363,7 +393,12 @@ def figures(
     """Regenerate the paper's figures 6-9 (PNG and SVG, with the data behind them)."""
     from pitsim.studies.paper import paper_figures
 
-    made = paper_figures(out, progress=not quiet)
+    try:
+        made = paper_figures(out, progress=not quiet)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if not quiet:
         console.print(f"wrote Figs. 6-9 into {out}/ (fig6..fig9 .png/.svg, tables.md, data "
                       f"folders fig6/, fig7/, fig8/, fig9_timeseries.csv)")
@@ -381,7 +416,12 @@ def esc(
     off, skilled driver. Writes the figures and esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    made = esc_study(out, animate=animate)
+    try:
+        made = esc_study(out, animate=animate)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
@@ -407,7 +447,12 @@ def rollover(
     rollover_summary.json."""
     from pitsim.studies.rollover import rollover_study
 
-    summary = rollover_study(out)
+    try:
+        summary = rollover_study(out)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if quiet:
         return
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
@@ -443,7 +488,12 @@ def drivetrain(
     drivetrain_summary.json."""
     from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
 
-    summary = drivetrain_study(out)
+    try:
+        summary = drivetrain_study(out)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if quiet:
         return
     table = Table(title=escape("Target heading change after 5 s [deg] (spin-out beyond 90)"))

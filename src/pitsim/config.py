@@ -17,7 +17,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import annotated_types
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from pitsim.core.types import GRAVITY, VehicleParams
 from pitsim.units import from_si, to_si
@@ -90,6 +98,9 @@ class Vehicle(_Model):
         2.0e-4, ge=0, le=1, description="brake torque per wheel per pressure, rear")
     drive_front_share: Ratio = Field(0.0, ge=0, le=1, description=(
         "share of the drive force on the front axle: 0 rear-wheel drive, 1 front-wheel drive"))
+    unusual_inertia: bool = Field(False, description=(
+        "accept radii of gyration outside VEHICLE_RANGES (a body known to be unusual, e.g. "
+        "a loaded truck); the other physical checks still apply"))
 
     @property
     def mass(self) -> float:
@@ -112,7 +123,10 @@ class Vehicle(_Model):
             brake_gain_rear=self.brake_gain_rear, drive_front_share=self.drive_front_share)
 
     def check_consistency(self, label: str) -> None:
-        """Physical consistency beyond single-field ranges (raises ConfigError)."""
+        """Physical consistency beyond single-field ranges (raises ConfigError): a body of
+        the sizes and mass distribution of a road vehicle (VEHICLE_RANGES) with a positive
+        definite mass matrix and a stable roll spring."""
+        self._check_ranges(label)
         mrh = self.mass_rolling * self.roll_arm
         if self.roll_stiffness <= mrh * GRAVITY:
             raise ConfigError(
@@ -128,6 +142,72 @@ class Vehicle(_Model):
                 f"(m_R h)^2 I_zz")
 
 
+    def _check_ranges(self, label: str) -> None:
+        r = VEHICLE_RANGES
+        wheelbase = self.a + self.b
+        checks = [
+            ("mass_rolling + mass_nonrolling", self.mass, r["mass"], "kg"),
+            ("mass_rolling / (mass_rolling + mass_nonrolling)",
+             self.mass_rolling / self.mass, r["sprung_share"], ""),
+            ("a + b (wheelbase)", wheelbase, r["wheelbase"], "m"),
+            ("track_width", self.track_width, r["track"], "m"),
+            ("2 half_width (body width)", 2 * self.half_width, r["width"], "m"),
+            ("cg_height", self.cg_height, r["cg_height"], "m"),
+            ("wheel_radius", self.wheel_radius, r["wheel_radius"], "m"),
+            ("front_overhang", self.front_overhang, r["overhang"], "m"),
+            ("rear_overhang", self.rear_overhang, r["overhang"], "m"),
+        ]
+        if not self.unusual_inertia:
+            checks += [
+                ("yaw dynamic index I_zz / (M a b)", self.yaw_inertia / (self.mass * self.a
+                                                                         * self.b),
+                 r["yaw_dynamic_index"], ""),
+                ("roll radius of gyration sqrt(I_xxs / m_R) / track_width",
+                 math.sqrt(self.roll_inertia / self.mass_rolling) / self.track_width,
+                 r["roll_gyration_per_track"], ""),
+            ]
+        for name, value, (low, high), unit in checks:
+            if not low <= value <= high:
+                unit_text = f" {unit}" if unit else ""
+                hint = (" (or set unusual_inertia = true for a body known to be unusual)"
+                        if "inertia" in name or "gyration" in name else "")
+                raise ConfigError(
+                    f"{label}: {name} = {value:.4g}{unit_text} is outside the range of road "
+                    f"vehicles: must be between {low:g} and {high:g}{unit_text}{hint}")
+        if self.track_width > 2 * self.half_width:
+            raise ConfigError(
+                f"{label}: track_width = {self.track_width:g} m is wider than the body "
+                f"(2 half_width = {2 * self.half_width:g} m): the wheels lie inside the body")
+        if self.roll_arm >= self.cg_height:
+            raise ConfigError(
+                f"{label}: roll_arm = {self.roll_arm:g} m must be below cg_height = "
+                f"{self.cg_height:g} m: the roll axis lies between the ground and the CG")
+        if self.roll_inertia < self.mass_rolling * self.roll_arm**2:
+            raise ConfigError(
+                f"{label}: roll_inertia = {self.roll_inertia:g} kg*m^2 about the roll axis is "
+                f"below m_R h^2 = {self.mass_rolling * self.roll_arm**2:.0f} kg*m^2 (parallel "
+                f"axes: it is the inertia about the sprung CG plus m_R h^2)")
+
+
+# The ranges of road vehicles (cars to light trucks) a Vehicle must fall in; sources in
+# docs/design.md, "Vehicles as physical bodies". The inertias are relative to mass and size:
+# the yaw dynamic index I_zz / (M a b) of measured cars and light trucks is 0.8-1.2
+# (Heydinger et al., SAE 1999-01-1336), the roll radius of gyration about the roll axis
+# 0.35-0.6 of the track; the ranges here are wider, to admit unusual bodies.
+VEHICLE_RANGES = {
+    "mass": (300.0, 10_000.0),  # [kg] a city car to a heavy pickup or van
+    "sprung_share": (0.5, 1.0),  # m_R / M: the unsprung mass is 10-20 % of a car's
+    "wheelbase": (1.5, 6.0),  # [m]
+    "track": (1.0, 2.5),  # [m]
+    "width": (1.2, 2.6),  # [m] 2.55 m is the legal width limit of road vehicles (EU)
+    "cg_height": (0.25, 1.5),  # [m]
+    "wheel_radius": (0.15, 0.8),  # [m]
+    "overhang": (0.0, 3.0),  # [m]
+    "yaw_dynamic_index": (0.5, 2.0),  # I_zz / (M a b) [-]
+    "roll_gyration_per_track": (0.15, 1.0),  # sqrt(I_xxs / m_R) / T [-]
+}
+
+
 Side = Literal["right", "left"]
 Drivetrain = Literal["vehicle", "fwd", "rwd", "awd"]
 DRIVE_FRONT_SHARE = {"fwd": 1.0, "rwd": 0.0, "awd": 0.5}
@@ -139,10 +219,16 @@ OnOff = Literal["off", "on"]
 DriverKind = Literal["none", "skilled", "panic"]
 
 
+MIN_SPEED = 0.1  # [m/s] the tire slip of Eq. 4 divides by vx: at rest it has no meaning
+MIN_TIME_STEP = 1e-5  # [s] finer adds only round-off (docs/design.md, "Numerics")
+MIN_CONTACT_DURATION = 1e-3  # [s] collision and recontact windows: 0 or at least this
+MAX_STEPS = 2_000_000  # integration steps a run may take (its arrays are allocated up front)
+
+
 class Scenario(_Model):
     """One PIT maneuver. Defaults are the paper's nominal case."""
 
-    speed: quantity("m/s") = Field(17.88, gt=0, le=70, description=(
+    speed: quantity("m/s") = Field(17.88, ge=MIN_SPEED, le=70, description=(
         "initial speed of both cars (40 mph)"))
     lateral_clearance: Meters = Field(0.8, gt=0, le=5, description=(
         "initial gap between the pursuer's left side and the target's right side, Delta Y"))
@@ -155,7 +241,7 @@ class Scenario(_Model):
         "coefficient of tangential interaction mu = Pt/Pn"))
     road_friction: Ratio = Field(0.8, gt=0, le=1.5, description="road adhesion coefficient mu_R")
     collision_duration: Seconds = Field(0.1, ge=0, le=0.5, description=(
-        "collision window Delta t; 0 is the impulsive limit"))
+        "collision window Delta t; 0 is the impulsive limit, else at least 1 ms"))
     target_impact_offset: Meters = Field(0.9, ge=0, le=5, description=(
         "first contact behind the target's rear axle"))
     pursuer_impact_offset: Meters = Field(0.8, ge=0, le=5, description=(
@@ -190,19 +276,47 @@ class Scenario(_Model):
         "simulated time after the first contact"))
     target_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
     pursuer_vehicle: str = Field("big_sedan", description="preset name or vehicle TOML file")
-    time_step: Seconds = Field(2.5e-3, gt=0, le=0.01, description=(
+    time_step: Seconds = Field(2.5e-3, ge=MIN_TIME_STEP, le=0.01, description=(
         "RK4 integration step (divide control_period by it; docs/performance.md)"))
     output_interval: Seconds = Field(0.01, ge=0, le=1, description=(
-        "sampling of timeseries.csv (0: every integration step)"))
+        "sampling of timeseries.csv (0: every integration step, else at least time_step)"))
     separation_distance: Meters = Field(0.02, gt=0, le=1, description=(
         "gap between the dented outlines that ends a contact episode"))
     recontact_duration: Seconds = Field(0.0, ge=0, le=0.5, description=(
-        "duration of an isolated successive (compliant) contact; 0: collision_duration, "
-        "or 0.01 s in the impulsive limit"))
+        "duration of an isolated successive (compliant) contact, at least 1 ms; 0: "
+        "collision_duration, or 0.01 s in the impulsive limit"))
     control_period: Seconds = Field(0.01, gt=0, le=0.5, description=(
         "update period of the target's ESC and driver (100 Hz)"))
     max_time_to_contact: Seconds = Field(10.0, gt=0, le=600, description=(
         "give up when the pursuer has not reached the target this long after steer_start"))
+
+    @field_validator("collision_duration", "recontact_duration")
+    @classmethod
+    def _zero_or_resolvable(cls, value: float) -> float:
+        # Vehicle crash pulses last 50-200 ms; a window under 1 ms is the impulsive limit in
+        # all but name, and the compliant contacts resolve it with CONTACT_STEPS RK4 substeps
+        # per duration: 1 ms keeps that at most 320 substeps of a 10 ms step (a 1e-9 s
+        # window asked for 3e8 and never ended).
+        if 0.0 < value < MIN_CONTACT_DURATION:
+            raise ValueError(f"{value:g} s is shorter than {MIN_CONTACT_DURATION * 1e3:g} ms: "
+                             "use 0 (the impulsive limit) or a window of at least 1 ms")
+        return value
+
+    @model_validator(mode="after")
+    def _bounded_work(self) -> Scenario:
+        if 0.0 < self.output_interval < self.time_step:
+            raise ValueError(
+                f"output_interval = {self.output_interval:g} s is shorter than time_step = "
+                f"{self.time_step:g} s: use 0 (every integration step) or at least time_step")
+        span = self.steer_start + self.max_time_to_contact + self.duration_after_contact \
+            + self.collision_duration
+        if span / self.time_step > MAX_STEPS:
+            raise ValueError(
+                f"time_step = {self.time_step:g} s: the run could take {span / self.time_step:.3g}"
+                f" steps (steer_start + max_time_to_contact + duration_after_contact = "
+                f"{span:g} s), more than {MAX_STEPS:,}: use time_step >= "
+                f"{span / MAX_STEPS:.3g} s or shorter durations")
+        return self
 
     def resolved_recontact_duration(self) -> float:
         """[s] Duration of the compliant successive contacts."""
@@ -270,6 +384,8 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], where:
                          f"{_bounds_text(field)}")
         elif kind == "literal_error":
             lines.append(f"{where}: {name} = {given!r}: must be {err['ctx']['expected']}")
+        elif kind == "value_error" and not err["loc"]:
+            lines.append(f"{where}: {err['ctx']['error']}")  # a rule across keys
         elif kind == "value_error":
             lines.append(f"{where}: {name}: {err['ctx']['error']}")
         else:
@@ -291,11 +407,26 @@ def _validate(model: type[BaseModel], data: dict, where: str):
         raise ConfigError(format_validation_error(exc, model, where, data)) from None
 
 
+def is_existing_file(name: str | Path) -> bool:
+    """Whether ``name`` is a readable path to an existing file: False, not an error, for a
+    name the system cannot look up (too long, a NUL byte, ...)."""
+    try:
+        return Path(name).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def shown_name(name: str | Path, limit: int = 80) -> str:
+    """A file name as an error message shows it: quoted, cut to ``limit`` characters."""
+    text = str(name)
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f"... ({len(text)} chars)"
+
+
 def read_toml(path: str | Path) -> dict:
     """Parse a TOML file, turning every failure into a ConfigError."""
+    if not is_existing_file(path):
+        raise ConfigError(f"{shown_name(path)}: no such file")
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such file")
     try:
         with path.open("rb") as stream:
             return tomllib.load(stream)
@@ -318,11 +449,11 @@ def load_vehicle(name_or_path: str, label: str = "vehicle") -> Vehicle:
         text = (resources.files("pitsim") / "vehicles" / f"{name_or_path}.toml").read_text()
         data = tomllib.loads(text)
         where = f"{label} preset '{name_or_path}'"
-    elif Path(name_or_path).is_file():
+    elif is_existing_file(name_or_path):
         data = read_toml(name_or_path)
         where = f"{label} file {name_or_path}"
     else:
-        raise ConfigError(f"{label} = {name_or_path!r}: neither a preset "
+        raise ConfigError(f"{label} = {shown_name(name_or_path)}: neither a preset "
                           f"({', '.join(vehicle_presets())}) nor an existing file")
     vehicle = _validate(Vehicle, data, where)
     vehicle.check_consistency(where)
@@ -439,12 +570,17 @@ class EscConfig(_Model):
         "yaw moment per yaw-rate error beyond the dead-band"))
     sideslip_gain: quantity("N*m/rad", "N*m") = Field(ge=0, le=1e7, description=(
         "yaw moment per sideslip beyond the limit"))
-    yaw_deadband: quantity("deg/s", "rad/s") = Field(ge=0, le=1, description="dead-band")
-    sideslip_limit: quantity("deg", "rad") = Field(gt=0, le=1.5, description="sideslip limit")
+    yaw_deadband: quantity("deg/s", "rad/s") = Field(ge=0, le=math.radians(30), description=(
+        "dead-band"))
+    sideslip_limit: quantity("deg", "rad") = Field(gt=0, le=math.radians(45), description=(
+        "sideslip limit"))
     friction_fraction: Ratio = Field(gt=0, le=1.5, description=(
         "reference yaw rate bounded by this x mu_R g / vx"))
-    max_pressure: quantity("bar", "Pa") = Field(gt=0, le=5e7, description="pressure limit")
-    pressure_rate: quantity("bar/s", "Pa/s") = Field(gt=0, le=1e9, description="rate limit")
+    # a hydraulic brake system works below ~250 bar and an ESC pump builds 100-1000 bar/s
+    max_pressure: quantity("bar", "Pa") = Field(gt=0, le=3e7, description=(
+        "pressure limit (at most 300 bar)"))
+    pressure_rate: quantity("bar/s", "Pa/s") = Field(gt=0, le=5e8, description=(
+        "rate limit (at most 5000 bar/s)"))
     min_speed: quantity("m/s") = Field(ge=0, le=50, description="no intervention below")
 
     def params(self):
@@ -458,13 +594,16 @@ class EscConfig(_Model):
 class DriverConfig(_Model):
     """Parameters of one driver model (a table of pitsim/controllers/drivers.toml)."""
 
-    reaction_delay: Seconds = Field(ge=0, le=5, description="reaction delay")
+    reaction_delay: Seconds = Field(ge=0, le=3, description="reaction delay")
     preview_time: Seconds = Field(gt=0, le=10, description="preview time")
     min_preview: Meters = Field(gt=0, le=200, description="shortest preview distance")
     lateral_gain: Ratio = Field(ge=0, le=20, description="gain on the preview lateral error")
     heading_gain: Ratio = Field(ge=0, le=20, description="gain on the heading error")
-    max_rate: quantity("deg/s", "rad/s") = Field(gt=0, le=100, description="wheel rate limit")
-    max_angle: quantity("deg", "rad") = Field(gt=0, le=100, description="wheel angle limit")
+    # people turn a steering wheel at up to ~1500 deg/s; a lock is at most ~3 turns
+    max_rate: quantity("deg/s", "rad/s") = Field(gt=0, le=math.radians(2000), description=(
+        "wheel rate limit (at most 2000 deg/s)"))
+    max_angle: quantity("deg", "rad") = Field(gt=0, le=math.radians(1080), description=(
+        "wheel angle limit (at most 1080 deg)"))
 
     def params(self):
         from pitsim.core.types import DriverParams
@@ -478,9 +617,10 @@ def _controller_file(name_or_path: str, preset: str, label: str) -> tuple[dict, 
     if name_or_path == "default":
         text = (resources.files("pitsim") / "controllers" / preset).read_text()
         return tomllib.loads(text), f"{label} preset"
-    if Path(name_or_path).is_file():
+    if is_existing_file(name_or_path):
         return read_toml(name_or_path), f"{label} file {name_or_path}"
-    raise ConfigError(f"{label} = {name_or_path!r}: neither 'default' nor an existing file")
+    raise ConfigError(f"{label} = {shown_name(name_or_path)}: neither 'default' nor an "
+                      "existing file")
 
 
 def load_esc(name_or_path: str = "default") -> EscConfig:

@@ -56,6 +56,7 @@ class Metrics:
     peak_load_transfer: float  # largest |LTR| of the target: 1 = the wheels of one side lift
     peak_load_transfer_time_s: float
     wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
+    impact_kinetic_energy_J: float  # the pair's kinetic energy just before the first impact
     impact_energy_gain_J: float  # largest rise of the pair's kinetic energy across the
     # collision-model impact (negative: energy lost, as it must be)
     min_normal_impulse_N_s: float  # smallest normal impulse of any contact (< 0: pulling)

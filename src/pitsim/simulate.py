@@ -13,6 +13,7 @@ from pitsim.config import (
     ConfigError,
     Scenario,
     Vehicle,
+    is_existing_file,
     load_driver,
     load_esc,
     load_vehicle,
@@ -245,7 +246,11 @@ def simulate(scenario: Scenario | None = None) -> Result:
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
     params = target_params(scenario, target)
-    raw = engine.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
+    try:
+        raw = engine.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
+    except Exception as exc:  # a numerical breakdown in the compiled core (a singular solve)
+        raise SimulationError(f"the physics broke down for this scenario ({_core_error(exc)})"
+                              ) from None
     _check_status(raw, scenario)
     n = raw.n_samples
     time = raw.time[:n].copy()
@@ -278,16 +283,23 @@ def _check_status(raw, scenario: Scenario) -> None:
             f"{math.degrees(scenario.steering_rate):g} deg/s)")
     if raw.status == engine.STATUS_NOT_CONVERGED:
         row = Contact.from_row(raw.contacts[raw.n_contacts - 1])
+        hints = []  # only the changes that apply to this scenario
+        if scenario.collision_model != "consistent":
+            hints.append("collision_model = 'consistent'")
+        if scenario.collision_duration > 0:
+            hints.append("a shorter collision_duration (0: the impulsive limit)")
+        if scenario.slip_model == "paper":
+            hints.append("slip_model = 'bounded'")
         raise SimulationError(
             f"the collision model did not converge for contact {raw.n_contacts - 1} at "
             f"t = {row.time:.4f} s (Newton: {row.iterations} iterations, residual "
-            f"{row.residual:.2e}); try collision_model = 'consistent', a shorter "
-            f"collision_duration, or slip_model = 'bounded'")
+            f"{row.residual:.2e})" + (f"; try {' or '.join(hints)}" if hints else ""))
     if raw.status == engine.STATUS_NOT_FINITE:
+        why = ("; with slip_model = 'paper' this happens when a car's vx reaches 0 (the "
+               "paper's slip divides by vx): use slip_model = 'bounded'"
+               if scenario.slip_model == "paper" else "")
         raise SimulationError(
-            f"a state became infinite or NaN at t = {raw.time[raw.n_samples - 1]:.4f} s; with "
-            f"slip_model = 'paper' this happens when a car's vx reaches 0 (the paper's slip "
-            f"divides by vx): use slip_model = 'bounded'")
+            f"a state became infinite or NaN at t = {raw.time[raw.n_samples - 1]:.4f} s{why}")
     if raw.status == engine.STATUS_TOO_MANY_CONTACTS:
         raise SimulationError(
             f"more than {MAX_CONTACTS} contacts: the cars stay locked together; shorten "
@@ -370,10 +382,14 @@ class BatchResult:
 
     def error(self, i: int) -> str:
         """The message a single run would raise for case i ('' when it succeeded)."""
-        return _STATUS_TEXT.get(int(self.status[i]), "") if self.status[i] else ""
+        return STATUS_TEXT.get(int(self.status[i]), "") if self.status[i] else ""
 
 
-_STATUS_TEXT = {
+STATUS_BAD_INPUT = 100  # a study's case whose keys contradict each other (never run)
+STATUS_CORE_ERROR = 101  # the compiled core raised (a numerical breakdown) for this case
+STATUS_TEXT = {
+    STATUS_BAD_INPUT: "inconsistent input (e.g. an impact offset beyond the car's body)",
+    STATUS_CORE_ERROR: "the physics broke down (a singular solve in the compiled core)",
     engine.STATUS_NO_CONTACT: "the pursuer never reached the target",
     engine.STATUS_NOT_CONVERGED: "the collision model did not converge",
     engine.STATUS_NOT_FINITE: "a state became infinite or NaN",
@@ -406,7 +422,7 @@ _VEHICLES: dict[tuple, Vehicle] = {}
 def _cached_vehicle(name: str, label: str) -> Vehicle:
     """load_vehicle, remembered per preset name or per file and its modification time."""
     path = Path(name)
-    stamp = path.stat().st_mtime_ns if path.is_file() else None
+    stamp = path.stat().st_mtime_ns if is_existing_file(path) else None
     key = (name, label, stamp)
     if key not in _VEHICLES:
         _VEHICLES[key] = load_vehicle(name, label)
@@ -424,5 +440,24 @@ def simulate_rows(rows: np.ndarray) -> BatchResult:
     """Run packed rows (pack_scenario) in parallel."""
     from pitsim.core.batch import run_batch
 
-    status, summaries = run_batch(np.ascontiguousarray(rows, dtype=np.float64))
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    try:
+        status, summaries = run_batch(rows)
+    except Exception:  # one case broke the core down, and with it the parallel batch:
+        # run the cases one by one, so that the others keep their results
+        status = np.full(len(rows), STATUS_CORE_ERROR, dtype=np.int64)
+        summaries = np.full((len(rows), len(fields(Metrics))), np.nan)
+        for i in range(len(rows)):
+            try:
+                one_status, one_summary = run_batch(rows[i:i + 1])
+            except Exception:
+                continue
+            status[i], summaries[i] = one_status[0], one_summary[0]
     return BatchResult(status, summaries)
+
+
+def _core_error(exc: BaseException) -> str:
+    """The innermost cause of an error the compiled core raised, in one line."""
+    while exc.__cause__ is not None:
+        exc = exc.__cause__
+    return f"{type(exc).__name__}: {str(exc)[:160]}"

@@ -1,9 +1,19 @@
 """Units at the boundary: values with units ("40 mph", "260 deg/s") become SI floats here."""
 
+import math
+import re
 from functools import lru_cache
 from numbers import Real
 
 import pint
+
+# A quantity as text: a plain number and then a unit expression. pint would evaluate any
+# arithmetic in the text, and '10**10**10 m/s' (a power of 10 billion digits) never ends; so
+# the number is read here, and the unit's exponents are kept to small integers.
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)?\s*(.*?)\s*$")
+_EXPONENT = re.compile(r"(?:\*\*|\^)\s*\(?\s*([-+]?[\d.]+)")
+_CHAINED_POWER = re.compile(r"(?:\*\*|\^)\s*\(?\s*[-+]?[\d.]+\s*\)?\s*(?:\*\*|\^)")
+MAX_UNIT_EXPONENT = 4  # m^3, s^-2 ...: no unit here needs more
 
 
 @lru_cache(maxsize=1)
@@ -30,15 +40,32 @@ def to_si(value: object, input_unit: str, si_unit: str) -> float:
     if not isinstance(value, str):
         raise ValueError(f"expected a number in {input_unit} or a string such as "
                          f"'1 {input_unit}', got {value!r}")
+    shown = value if len(value) <= 80 else value[:80] + "..."
+    problem = ValueError(f"cannot read {shown!r} as a quantity in {input_unit}: give a number "
+                         f"and a unit, e.g. '1 {input_unit}'")
+    match = _QUANTITY.match(value)
+    if match is None or (match.group(1) is None and not match.group(2)):
+        raise problem
+    number = 1.0 if match.group(1) is None else float(match.group(1))
+    if not math.isfinite(number):
+        raise ValueError(f"{shown!r}: the number must be finite")
+    unit_text = match.group(2)
+    if not unit_text:
+        return number * _factor(input_unit, si_unit)
+    if match.group(1) is None or _CHAINED_POWER.search(unit_text) or any(
+            abs(float(e)) > MAX_UNIT_EXPONENT for e in _EXPONENT.findall(unit_text)
+            if e.strip("+-.")):
+        raise problem
     try:
-        quantity = registry().Quantity(value.strip())
+        unit = registry().parse_units(unit_text)
     except Exception as exc:  # pint raises several kinds of errors for unparsable text
-        raise ValueError(f"cannot read {value!r} as a quantity in {input_unit}") from exc
-    if isinstance(quantity, Real):
-        return float(quantity) * _factor(input_unit, si_unit)
-    if not quantity.is_compatible_with(si_unit):
-        raise ValueError(f"{value!r} is not convertible to {input_unit}")
-    return float(quantity.to(si_unit).magnitude)
+        raise problem from exc
+    if not registry().Quantity(1.0, unit).is_compatible_with(si_unit):
+        raise ValueError(f"{shown!r} is not convertible to {input_unit}")
+    result = float(registry().Quantity(number, unit).to(si_unit).magnitude)
+    if not math.isfinite(result):
+        raise ValueError(f"{shown!r}: the value must be finite")
+    return result
 
 
 def from_si(value: float, input_unit: str, si_unit: str) -> float:

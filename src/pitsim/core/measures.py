@@ -88,6 +88,7 @@ class RunSummary(NamedTuple):
     peak_load_transfer: float  # largest |LTR| of the target [-]
     peak_load_transfer_time: float  # [s]
     wheel_lift: float  # 1.0 when |LTR| reached 1 (two-wheel lift), else 0.0
+    impact_kinetic_energy: float  # the pair's kinetic energy just before the first impact [J]
     impact_energy_gain: float  # largest rise of the pair's kinetic energy across a
     # collision-model impact [J] (< 0: energy lost, as it must be)
     min_normal_impulse: float  # smallest normal impulse Pn of any contact [N s]
@@ -138,14 +139,16 @@ def _contact_kinetic_energy(row, start, params):
 
 
 @jit
-def _energy_tolerance(energy):
+def energy_tolerance(energy):
+    """The energy gain [J] that counts as created, for a pair of kinetic energy ``energy``."""
     return ENERGY_TOLERANCE_FRACTION * abs(energy) + ENERGY_TOLERANCE_ABS
 
 
 @jit
 def impact_checks(raw, target_params, pursuer_params):
-    """(largest kinetic energy gain across a collision-model impact [J], smallest normal
-    impulse [N s], the validity bits they raise) from the contact rows of a RunOutput.
+    """(the pair's kinetic energy before the first impact [J], the largest kinetic energy
+    gain across a collision-model impact [J], the smallest normal impulse [N s], the validity
+    bits they raise) from the contact rows of a RunOutput.
 
     Kinetic energy from the pre/post velocities of both cars (vehicle.kinetic_energy); the
     normal impulse Pn = P . n on the target, n the contact normal pursuer -> target (Eq. 12:
@@ -153,6 +156,8 @@ def impact_checks(raw, target_params, pursuer_params):
     gain = -np.inf
     min_pn = np.inf
     bits = 0
+    first = _contact_kinetic_energy(raw.contacts[0], COL_TARGET_PRE, target_params) \
+        + _contact_kinetic_energy(raw.contacts[0], COL_PURSUER_PRE, pursuer_params)
     for i in range(raw.n_contacts):
         row = raw.contacts[i]
         pn = row[COL_IMPULSE_X] * np.cos(row[COL_GAMMA]) \
@@ -166,9 +171,9 @@ def impact_checks(raw, target_params, pursuer_params):
             after = _contact_kinetic_energy(row, COL_TARGET_POST, target_params) \
                 + _contact_kinetic_energy(row, COL_PURSUER_POST, pursuer_params)
             gain = max(gain, after - before)
-            if after - before > _energy_tolerance(before):
+            if after - before > energy_tolerance(before):
                 bits |= INVALID_IMPACT_ENERGY
-    return gain, min_pn, bits
+    return first, gain, min_pn, bits
 
 
 @jit
@@ -213,7 +218,7 @@ def run_summary(raw, target_params, pursuer_params, load_transfer):
     for i in range(raw.n_contacts):
         last_end = max(last_end, contacts[i, COL_TIME] + contacts[i, COL_DURATION])
         episodes = max(episodes, contacts[i, COL_EPISODE] + 1.0)
-    impact_gain, min_pn, bits = impact_checks(raw, target_params, pursuer_params)
+    first_energy, impact_gain, min_pn, bits = impact_checks(raw, target_params, pursuer_params)
     # after the first impact: the pair's energy may only fall while no traction is applied
     window_end = contacts[0, COL_TIME] + contacts[0, COL_DURATION] - 1e-9
     reference = np.nan
@@ -228,7 +233,7 @@ def run_summary(raw, target_params, pursuer_params, load_transfer):
         if np.isnan(reference):
             reference = energy
         energy_gain = max(energy_gain, energy - reference)
-    if not powered and energy_gain > _energy_tolerance(reference):
+    if not powered and energy_gain > energy_tolerance(first_energy):
         bits |= INVALID_ENERGY_GAIN
     overlap = max(0.0, -min_gap)
     if overlap > CRUSH_LIMIT:
@@ -240,4 +245,4 @@ def run_summary(raw, target_params, pursuer_params, load_transfer):
                       raw.first_contact_time, last_end, episodes, float(raw.n_contacts),
                       overlap, 1.0 if max_heading > SPIN_OUT_HEADING else 0.0,
                       peak_ltr, peak_ltr_time, 1.0 if peak_ltr >= WHEEL_LIFT_LTR else 0.0,
-                      impact_gain, min_pn, max_roll, energy_gain, float(bits))
+                      first_energy, impact_gain, min_pn, max_roll, energy_gain, float(bits))

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
-from pitsim.studies import count_invalid, validity_columns, write_cases  # noqa: E402
+from pitsim.studies import count_invalid, prepare_folder, validity_columns, write_cases  # noqa: E402
 
 MPH = 0.44704
 COMMON = {"speed": 50 * MPH, "pursuer_steering_after_contact": "release",
@@ -42,7 +42,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES) -> dict:
     """Run the study; write drivetrain.png/svg, drivetrain_timeseries.png/svg,
     drivetrain.csv and drivetrain_summary.json into ``out``; return the summary."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     cases = []
     series = {}
     for severity, keys in SEVERITY.items():

@@ -24,7 +24,7 @@ from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import Result, simulate  # noqa: E402
-from pitsim.studies import json_text, validity_columns  # noqa: E402
+from pitsim.studies import json_text, prepare_folder, validity_columns  # noqa: E402
 
 MPH = 0.44704
 COMMON = {
@@ -147,7 +147,7 @@ def esc_study(out: str | Path, animate: bool = False) -> dict:
     """Run the four cases; write Figs. 10-13 (PNG, SVG) and esc_summary.json into ``out``,
     and with ``animate`` a GIF of each case (mild_esc_on.gif, ...)."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     results = {(sev, esc): simulate(esc_scenario(sev, esc))
                for sev in ("mild", "severe") for esc in ("on", "off")}
     summary = {f"{sev}_esc_{esc}": case_summary(r) for (sev, esc), r in results.items()}

@@ -15,6 +15,7 @@ import itertools
 import json
 import math
 import re
+import sys
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
@@ -23,7 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from pitsim.config import ConfigError, Scenario, load_scenario, parse_assignment
+from pitsim.config import (
+    ConfigError,
+    Scenario,
+    is_existing_file,
+    load_scenario,
+    parse_assignment,
+)
 from pitsim.metrics import Metrics, invalid_reasons
 from pitsim.progress import CasesProgress
 from pitsim.units import from_si
@@ -67,16 +74,51 @@ class Axis:
 
 @lru_cache(maxsize=1)
 def model_fingerprint() -> str:
-    """A hash of the physics code (pitsim/core) and the pitsim version: a finished case is
-    reused only if the model that computed it is the one installed now."""
+    """A hash of the physics code (pitsim/core), the packaged vehicle and controller files
+    and the pitsim version: a finished case is reused only if the model that computed it is
+    the one installed now."""
     from pitsim import __version__
 
     digest = hashlib.sha256(__version__.encode())
-    core = resources.files("pitsim") / "core"
-    for name in sorted(p.name for p in core.iterdir() if p.name.endswith(".py")):
-        digest.update(name.encode())
-        digest.update((core / name).read_bytes())
+    for folder, suffix in (("core", ".py"), ("vehicles", ".toml"), ("controllers", ".toml")):
+        files = resources.files("pitsim") / folder
+        for name in sorted(p.name for p in files.iterdir() if p.name.endswith(suffix)):
+            digest.update(f"{folder}/{name}".encode())
+            digest.update((files / name).read_bytes())
     return digest.hexdigest()
+
+
+def input_files(scenario: Scenario) -> dict[str, str]:
+    """The content (sha256) of every file a case reads, by scenario key: found generically,
+    as every string value of the scenario (nested ones too) that names an existing file
+    (vehicles, ESC and driver files, input tables, ...). Presets and 'default' are package
+    files, covered by model_fingerprint."""
+    found: dict[str, str] = {}
+
+    def visit(where: str, value) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                visit(f"{where}.{key}", item)
+        elif isinstance(value, list | tuple):
+            for i, item in enumerate(value):
+                visit(f"{where}[{i}]", item)
+        elif isinstance(value, str) and value and is_existing_file(value):
+            stat = Path(value).stat()
+            found[where] = _file_digest(str(Path(value).resolve()), stat.st_mtime_ns,
+                                        stat.st_size)
+
+    for key, value in scenario.model_dump(mode="json").items():
+        visit(key, value)
+    return found
+
+
+@lru_cache(maxsize=256)
+def _file_digest(path: str, mtime_ns: int, size: int) -> str:
+    """sha256 of a file's bytes (remembered per path, modification time and size)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror})") from None
 
 
 def _vehicle_record(name_or_path: str) -> str:
@@ -87,11 +129,13 @@ def _vehicle_record(name_or_path: str) -> str:
 
 
 def _case_key(scenario: Scenario) -> str:
-    """Identity of a case: the resolved scenario, both vehicles' values and the model code."""
+    """Identity of a case: the resolved scenario, both vehicles' values, the content of every
+    file it reads and the model code."""
     text = json.dumps({
         "scenario": scenario.model_dump(mode="json"),
         "target": _vehicle_record(scenario.target_vehicle),
         "pursuer": _vehicle_record(scenario.pursuer_vehicle),
+        "files": input_files(scenario),
         "model": model_fingerprint(),
     }, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
@@ -157,7 +201,7 @@ def plan_grid(axes: list[Axis], base: dict) -> list[tuple[tuple[int, ...], Scena
 
 def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "study",
              progress: bool = True, distributed: bool = False, scheduler: str | None = None,
-             workers: int = 2, chunk: int = 200):
+             workers: int = 2, chunk: int = 200, fresh: bool = False):
     """Run (or resume) a grid study; returns its xarray Dataset and writes it to ``out``:
     ``results.zarr`` (the Dataset) and ``results.csv`` (a row a case).
 
@@ -165,16 +209,53 @@ def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "stud
     to ``cases.jsonl`` as they finish. With ``distributed`` (a local dask cluster of
     ``workers``) or a ``scheduler`` address they run as dask tasks of ``chunk`` cases into the
     case store ``cases.zarr``. Either way a rerun into the same folder reuses the finished
-    cases."""
+    cases of the same inputs (the content of every file included); ``fresh`` discards them
+    first. One study at a time writes into a folder (``study_lock``)."""
+    from pitsim.studies import study_lock
+    from pitsim.studies.montecarlo import check_cluster_options
+
     out = Path(out)
     base = dict(base or {})
+    if distributed or scheduler:
+        check_cluster_options(workers, chunk, scheduler)
     cases = plan_grid(axes, base)
-    out.mkdir(parents=True, exist_ok=True)
+    with study_lock(out):
+        for name in ("results.zarr", "cases.zarr"):
+            if (out / name).exists() and not (out / name).is_dir():
+                raise ConfigError(f"{out / name} is a file, not a pitsim study's folder: "
+                                  "remove it or choose another --out")
+        if fresh:
+            _discard(out)
+        finished = _run_cases(axes, base, cases, out, progress, distributed, scheduler,
+                              workers, chunk)
+        dataset = grid_dataset(axes, cases, finished, base)
+        write_results(dataset, out)
+    return dataset
+
+
+def _discard(out: Path) -> None:
+    """--fresh: remove the finished cases and results of an earlier grid in ``out``."""
+    import shutil
+
+    (out / CASES_FILE).unlink(missing_ok=True)
+    for name in ("cases.zarr", "results.zarr"):
+        shutil.rmtree(out / name, ignore_errors=True)
+    (out / "results.csv").unlink(missing_ok=True)
+
+
+def _run_cases(axes, base, cases, out, progress, distributed, scheduler, workers, chunk):
+    """Every case's record by case key: the finished ones reused, the others run."""
     if distributed or scheduler:
         finished = _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk)
     else:
         finished = load_finished(out)
+        keys = {_case_key(s) for _, s in cases}
         todo = [s for _, s in cases if _case_key(s) not in finished]
+        other = len(set(finished) - keys)
+        if other and progress:
+            print(f"{out / CASES_FILE}: {len(cases) - len(todo)} cases reused; {other} logged "
+                  "cases are of other inputs (a changed file, --set or model) and are not used",
+                  file=sys.stderr)
         with (out / CASES_FILE).open("a") as log, \
                 CasesProgress(len(cases), len(cases) - len(todo), progress) as bar:
             for start in range(0, len(todo), GRID_BATCH):
@@ -185,9 +266,7 @@ def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "stud
                     finished[record["key"]] = record
                 log.flush()
                 bar.advance(len(part))
-    dataset = grid_dataset(axes, cases, finished, base)
-    write_results(dataset, out)
-    return dataset
+    return finished
 
 
 def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk):
@@ -197,9 +276,13 @@ def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk
     from pitsim.simulate import BatchResult
     from pitsim.studies.montecarlo import open_store, run_store
 
+    files = {}
+    for _, scenario in cases:
+        for key, digest in input_files(scenario).items():
+            files[f"{key}={getattr(scenario, key, key)}"] = digest
     spec = {"grid": [[a.key, [str(v) for v in a.values]] for a in axes],
             "base": {k: str(v) for k, v in sorted(base.items())}, "chunk": chunk,
-            "model": model_fingerprint()}
+            "files": dict(sorted(files.items())), "model": model_fingerprint()}
 
     def make_inputs():
         inputs, choices = {}, {}

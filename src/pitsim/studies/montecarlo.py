@@ -64,12 +64,21 @@ class Sample:
             raise ConfigError(f"--sample {text!r}: the parameters must be numbers") from None
         if len(parameters) != _PARAMETERS[name]:
             raise ConfigError(f"--sample {text!r}: {name} takes {_PARAMETERS[name]} numbers")
+        if not all(math.isfinite(p) for p in parameters):
+            raise ConfigError(f"--sample {text!r}: the parameters must be finite numbers")
         if name == "uniform" and not parameters[0] < parameters[1]:
             raise ConfigError(f"--sample {text!r}: uniform(a,b) needs a < b")
         if name in ("normal", "lognormal") and parameters[1] <= 0:
             raise ConfigError(f"--sample {text!r}: the spread must be > 0")
-        if name == "triangular" and not parameters[0] <= parameters[1] <= parameters[2]:
-            raise ConfigError(f"--sample {text!r}: triangular needs low <= mode <= high")
+        if name == "lognormal" and abs(parameters[0]) + 10 * parameters[1] > 700:
+            raise ConfigError(f"--sample {text!r}: exp(mu + 10 sigma) overflows a float; "
+                              "mu and sigma are of the logarithm of the value")
+        if name == "triangular" and not (parameters[0] <= parameters[1] <= parameters[2]
+                                         and parameters[0] < parameters[2]):
+            raise ConfigError(f"--sample {text!r}: triangular needs low <= mode <= high and "
+                              "low < high")
+        if name in ("uniform", "triangular") and parameters[-1] - parameters[0] > 1e300:
+            raise ConfigError(f"--sample {text!r}: the range is too wide for a float")
         return cls(key, name, parameters)
 
     def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -126,34 +135,77 @@ def draw_samples(samples: list[Sample], n: int, seed: int) -> dict[str, np.ndarr
 
 
 def _spec(samples, base, n, seed, chunk):
-    from pitsim.studies.grid import model_fingerprint
+    """What makes a Monte Carlo study: a store is resumed only by the study with this spec
+    (the content of every file its cases read included)."""
+    from pitsim.studies.grid import input_files, model_fingerprint
 
     return {"samples": [[s.key, s.distribution, list(s.parameters)] for s in samples],
             "base": {k: str(v) for k, v in sorted(base.items())}, "n": n, "seed": seed,
-            "chunk": chunk, "model": model_fingerprint()}
+            "chunk": chunk, "files": input_files(load_scenario(None, base)),
+            "model": model_fingerprint()}
 
 
-def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool):
+_SPEC_PARTS = {"samples": "the sampled keys or their distributions", "grid": "the grid",
+               "base": "the --set values", "n": "--n", "seed": "--seed", "chunk": "--chunk",
+               "model": "the pitsim model (code or packaged files)"}
+
+
+def spec_difference(old: dict, new: dict) -> str:
+    """What differs between the spec a store was made with and the one asked for now."""
+    changed = []
+    for key in sorted(set(old) | set(new)):
+        if old.get(key) == new.get(key):
+            continue
+        if key == "files":
+            before, after = old.get(key, {}), new.get(key, {})
+            for name in sorted(set(before) | set(after)):
+                if before.get(name) != after.get(name):
+                    changed.append(f"the content of {name}" if name in before and name in after
+                                   else f"the files read ({name})")
+        else:
+            changed.append(_SPEC_PARTS.get(key, key))
+    return ", ".join(changed) or "its description"
+
+
+def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool,
+               fresh: bool = False):
     """Create a case store (Zarr), or reopen it for --resume (the same study only).
 
     make_inputs() -> (inputs {key: (n,) SI floats or choice indices}, choices {key: [str]})
-    is called only when the store is created.
+    is called only when the store is created. A store is created in a temporary folder and
+    renamed into place when complete, so one killed while being created is never found
+    half-made; ``fresh`` discards an existing store first (one made by another study, one
+    that is not a case store at all is never removed).
     """
+    import shutil
+
     import zarr
 
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{path} is a file, not a case store: remove it or choose another "
+                          "--out")
+    if path.is_dir() and not any(path.iterdir()):
+        path.rmdir()  # an empty folder holds nothing to resume: made anew below
+    is_zarr = (path / "zarr.json").is_file() or (path / ".zgroup").is_file()
+    if path.exists() and fresh and is_zarr:
+        shutil.rmtree(path)
     if path.exists():
-        group = zarr.open_group(str(path), mode="r+")
+        group = _case_store(path, is_zarr)
         if not resume:
-            raise ConfigError(f"{path} exists: add --resume to continue it, or choose another "
-                              "--out")
-        if json.loads(group.attrs["spec"]) != spec:
-            raise ConfigError(f"{path} holds a different study (its keys, values, --set, n, "
-                              "seed, chunk size or model differ): choose another --out")
-        return group
+            raise ConfigError(f"{path} exists: add --resume to continue it, --fresh to start "
+                              "afresh, or choose another --out")
+        elif (made := json.loads(group.attrs["spec"])) != spec:
+            raise ConfigError(f"{path} holds a different study ({spec_difference(made, spec)} "
+                              "changed since it was made): --fresh starts it afresh, or "
+                              "choose another --out")
+        else:
+            return group
     path.parent.mkdir(parents=True, exist_ok=True)
     inputs, choices = make_inputs()
     n = len(next(iter(inputs.values())))
-    group = zarr.open_group(str(path), mode="w")
+    building = path.with_name(f".{path.name}.creating")
+    shutil.rmtree(building, ignore_errors=True)  # left by a study killed while creating
+    group = zarr.open_group(str(building), mode="w")
     group.attrs["spec"] = json.dumps(spec)
     group.attrs["choices"] = json.dumps(choices)
     group.attrs["keys"] = json.dumps(list(inputs))
@@ -165,6 +217,27 @@ def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool):
     group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1)
     group.create_array("chunk_done", shape=(math.ceil(n / chunk),), chunks=(1,), dtype="bool",
                        fill_value=False)
+    building.rename(path)
+    return zarr.open_group(str(path), mode="r+")
+
+
+def _case_store(path: Path, is_zarr: bool):
+    """The case store at ``path``, or a ConfigError saying why that folder is not one."""
+    import zarr
+
+    if not is_zarr:
+        raise ConfigError(f"{path} is a folder but not a case store: remove it or choose "
+                          "another --out")
+    try:
+        group = zarr.open_group(str(path), mode="r+")
+        complete = all(name in group.attrs for name in ("spec", "keys", "choices")) and \
+            all(name in group for name in ("status", "chunk_done", *METRICS))
+    except Exception:  # zarr raises several kinds of errors for a folder that is no store
+        complete = False
+    if not complete:
+        raise ConfigError(f"{path} is not a complete case store of this pitsim version (made "
+                          "by an older one, or cut short while being created): --fresh "
+                          "replaces it, or choose another --out")
     return group
 
 
@@ -174,7 +247,7 @@ def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
     import numba
     import zarr
 
-    from pitsim.simulate import pack_scenario, simulate_rows
+    from pitsim.simulate import STATUS_BAD_INPUT, pack_scenario, simulate_rows
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
     group = zarr.open_group(store, mode="r+")
@@ -183,18 +256,27 @@ def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
     n = group["status"].shape[0]
     lo, hi = index * chunk, min(n, (index + 1) * chunk)
     columns = {key: group[f"input_{key}"][lo:hi] for key in keys}
-    rows = []
+    rows, where = [], []
+    status = np.full(hi - lo, STATUS_BAD_INPUT, dtype=np.int64)
+    summaries = np.full((hi - lo, len(METRICS)), np.nan)
     for i in range(hi - lo):
         overrides = dict(base)
         for key in keys:
             value = columns[key][i]
             overrides[key] = (choices[key][int(value)] if key in choices
                               else float(value) * _input_factor(key))
-        rows.append(pack_scenario(load_scenario(None, overrides)))
-    batch = simulate_rows(np.stack(rows))
+        try:  # a case whose sampled keys contradict each other fails alone
+            rows.append(pack_scenario(load_scenario(None, overrides)))
+            where.append(i)
+        except ConfigError:
+            pass
+    if rows:
+        batch = simulate_rows(np.stack(rows))
+        status[where] = batch.status
+        summaries[where] = batch.summaries
     for j, name in enumerate(METRICS):
-        group[name][lo:hi] = batch.summaries[:, j]
-    group["status"][lo:hi] = batch.status
+        group[name][lo:hi] = summaries[:, j]
+    group["status"][lo:hi] = status
     group["chunk_done"][index] = True  # last: a chunk is done only once all of it is written
     return hi - lo
 
@@ -241,15 +323,69 @@ def local_cluster(workers: int = 2):
                         scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
 
 
+CONNECT_TIMEOUT = 10.0  # [s] to reach a dask scheduler
+MAX_WORKERS_PER_CORE = 4
+MAX_CASES = 10_000_000  # a Monte Carlo's --n: its inputs and metrics stay in memory
+_SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
+
+
+def check_cluster_options(workers: int, chunk: int, scheduler: str | None) -> None:
+    """--workers, --chunk and --scheduler, checked before anything starts."""
+    import os
+
+    most = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not 1 <= workers <= most:
+        raise ConfigError(f"--workers {workers}: must be between 1 and {most} "
+                          f"({MAX_WORKERS_PER_CORE} per core of this machine)")
+    if not 1 <= chunk <= MAX_CASES:
+        raise ConfigError(f"--chunk {chunk}: must be between 1 and {MAX_CASES:,} cases per task")
+    if scheduler is not None:
+        match = _SCHEDULER.match(scheduler.strip())
+        if not match or not 1 <= int(match.group(3)) <= 65535:
+            raise ConfigError(f"--scheduler {scheduler!r}: expected the address of a dask "
+                              "scheduler, tcp://HOST:PORT (port 1-65535), e.g. "
+                              "tcp://10.0.0.5:8786")
+
+
 def _connect(scheduler: str | None, workers: int):
     """A dask client on the scheduler at ``scheduler``, or on a new local cluster of
     ``workers`` processes (returned too, to be closed; None for a remote scheduler)."""
     from dask.distributed import Client
 
     if scheduler is not None:
-        return None, Client(scheduler)
+        return None, _remote_client(scheduler.strip())
     cluster = local_cluster(workers)
     return cluster, Client(cluster)
+
+
+def _remote_client(address: str):
+    """A client on the scheduler at ``address``, or a ConfigError within CONNECT_TIMEOUT (+5 s).
+
+    dask's own timeout does not bound every case: a server that accepts the connection but
+    does not speak dask's protocol (an HTTP server, a dashboard port) holds the handshake
+    for ever; so the client is made in a daemon thread that is given up on after the
+    timeout."""
+    from dask.distributed import Client
+
+    box: dict = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(address, timeout=CONNECT_TIMEOUT)
+        except Exception as exc:  # dask raises OSError, TimeoutError, ValueError, ...
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, name="pitsim-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT + 5.0)
+    if "client" in box:
+        return box["client"]
+    why = (f"{type(box['error']).__name__}: {str(box['error'])[:120]}" if "error" in box
+           else "the server there accepted the connection but did not answer as one")
+    raise ConfigError(
+        f"--scheduler {address}: no dask scheduler answered within {CONNECT_TIMEOUT:g} s "
+        f"({why}); is it running, and is this the address of its scheduler (tcp://HOST:8786 "
+        "by default), not of its dashboard or another server?")
 
 
 def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
@@ -293,23 +429,32 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
 
 def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
                    base: dict | None = None, chunk: int = 1000, scheduler: str | None = None,
-                   resume: bool = False, progress: bool = True, workers: int = 2) -> Path:
+                   resume: bool = False, progress: bool = True, workers: int = 2,
+                   fresh: bool = False) -> Path:
     """Run (or resume) a Monte Carlo study; returns the store path. ``scheduler``: the
     address of a running dask scheduler (tcp://HOST:PORT); None starts a local cluster of
-    ``workers`` processes."""
-    if n < 1:
-        raise ConfigError("--n must be at least 1")
-    if chunk < 1:
-        raise ConfigError("--chunk must be at least 1")
+    ``workers`` processes. ``fresh`` discards an existing store in ``out`` first."""
+    from pitsim.studies import study_lock
+
+    if not 1 <= n <= MAX_CASES:
+        raise ConfigError(f"--n {n}: must be between 1 and {MAX_CASES:,}")
+    if not 0 <= seed < 2**63:
+        raise ConfigError(f"--seed {seed}: must be between 0 and 2^63 - 1")
+    check_cluster_options(workers, chunk, scheduler)
+    keys = [s.key for s in samples]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise ConfigError(f"--sample {key}: sampled twice; give each key one distribution")
     out = Path(out)
     base = dict(base or {})
-    if set(base) & {s.key for s in samples}:
-        raise ConfigError("a key is both sampled and set")
+    if set(base) & set(keys):
+        raise ConfigError(f"a key is both sampled and set: {sorted(set(base) & set(keys))}")
     load_scenario(None, base)  # a bad --set fails here, before anything runs
     store = out / STORE
-    open_store(store, _spec(samples, base, n, seed, chunk),
-               lambda: (draw_samples(samples, n, seed), {}), chunk, resume)
-    run_store(store, base, chunk, scheduler, progress, workers)
+    with study_lock(out):
+        open_store(store, _spec(samples, base, n, seed, chunk),
+                   lambda: (draw_samples(samples, n, seed), {}), chunk, resume, fresh)
+        run_store(store, base, chunk, scheduler, progress, workers)
     return store
 
 
@@ -366,10 +511,17 @@ def statistics(store: str | Path, j_threshold: float, include_invalid: bool = Fa
     for mask in validity[invalid]:
         for reason in invalid_reasons(int(mask)).split("; "):
             reasons[reason] = reasons.get(reason, 0) + 1
+    from pitsim.simulate import STATUS_TEXT
+
+    failed_reasons: dict[str, int] = {}
+    for code in status[status > 0]:
+        why = STATUS_TEXT.get(int(code), f"status {int(code)}")
+        failed_reasons[why] = failed_reasons.get(why, 0) + 1
     ok = counted_cases(group, include_invalid)
     n_ok = int(ok.sum())
     result = {"cases": int(len(status)), "finished": int((status >= 0).sum()),
               "succeeded": int(succeeded.sum()), "failed": int((status > 0).sum()),
+              "failed_reasons": failed_reasons,
               "invalid": int(invalid.sum()), "invalid_reasons": reasons,
               "include_invalid": include_invalid, "counted": n_ok,
               "counted_cases": ("every case that succeeded, valid physics or not"
@@ -466,7 +618,8 @@ def _unit_label(key: str) -> str:
 def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | Path
                           ) -> list[Path]:
     """Full time series of the first ``count`` cases of a case store, re-simulated one by one
-    (the Monte Carlo itself keeps only metrics): ``out/timeseries/case_NNNNNN.csv``."""
+    (the Monte Carlo itself keeps only metrics): ``out/timeseries/case_NNNNNN.csv``; cases
+    without a result are skipped."""
     import csv
 
     import zarr
@@ -479,8 +632,10 @@ def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | 
     folder = Path(out) / "timeseries"
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    n = group["status"].shape[0]
-    for i in range(min(count, n)):
+    status = group["status"][:]
+    for i in range(min(count, len(status))):
+        if status[i] != 0:
+            continue  # a case without a result has no time series: its status says why
         overrides = dict(base)
         for key in keys:
             value = group[f"input_{key}"][i]

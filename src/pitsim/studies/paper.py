@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
+from pitsim.studies import prepare_folder  # noqa: E402
 from pitsim.studies.grid import Axis, run_grid  # noqa: E402
 
 STEERING_RATES_DEG_S = (100, 180, 260, 340)
@@ -107,7 +108,7 @@ def speed_figure(out: Path):
 def paper_figures(out: str | Path, progress: bool = True) -> dict:
     """Figs. 6-9 and a markdown table of their numbers (``out/tables.md``)."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     tables = []
     made = {}
     for spec in PARAMETER_FIGURES:

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
 from pitsim.simulate import simulate  # noqa: E402
-from pitsim.studies import count_invalid, validity_columns, write_cases  # noqa: E402
+from pitsim.studies import count_invalid, prepare_folder, validity_columns, write_cases  # noqa: E402
 
 MPH = 0.44704
 VEHICLES = ("big_sedan", "suv")
@@ -44,7 +44,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
     """Run the study; write rollover.png/svg, rollover_timeseries.png/svg, rollover.csv and
     rollover_summary.json into ``out``; return the summary."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     cases = []
     for vehicle in vehicles:
         for mu in frictions:

@@ -1,0 +1,213 @@
+"""Every run states whether its physics is valid (README, "What valid means").
+
+The reference numbers are the ones issue 10 reported for these exact inputs, computed there
+from the contact table and the time series (kinetic energy of the pair, Pn, speeds)."""
+
+import functools
+import math
+
+import annotated_types
+import numpy as np
+import pytest
+from hypothesis import event, given, note, settings
+from hypothesis import strategies as st
+
+from pitsim import Scenario, simulate
+from pitsim.config import ConfigError, _unit_of, load_vehicle
+from pitsim.core import measures
+from pitsim.metrics import Metrics, invalid_reasons
+from pitsim.simulate import simulate_batch
+from pitsim.units import from_si
+
+
+def test_the_nominal_case_is_valid_and_loses_energy_at_the_impact():
+    m = simulate().metrics
+    assert m.valid and m.validity == 0 and m.invalid_reasons == ""
+    assert m.impact_energy_gain_J < 0  # the collision dissipates
+    assert m.min_normal_impulse_N_s > 0  # every contact pushes
+    assert m.energy_gain_after_impact_J <= measures.ENERGY_TOLERANCE_ABS  # tires dissipate
+
+
+def test_energy_created_at_the_first_impact_is_flagged():
+    # issue 10: the pair's kinetic energy goes from 181 J to 1 737 J across the impact
+    m = simulate(Scenario(speed=0.305, lateral_clearance=2.381, tangential_ratio=0.784,
+                          collision_duration=0.38, pursuer_impact_offset=0.286)).metrics
+    assert m.impact_energy_gain_J == pytest.approx(1737 - 181, abs=5.0)  # [J]
+    assert "energy_created_at_impact" in m.invalid_reasons and not m.valid
+
+
+def test_a_pulling_impulse_is_flagged():
+    # issue 10: Pn = -3 255 N s
+    m = simulate(Scenario(steering_rate=1780, collision_duration=0.441,
+                          pursuer_steering_after_contact="release")).metrics
+    assert m.min_normal_impulse_N_s == pytest.approx(-3255, abs=2.0)  # [N s]
+    assert "pulling_impulse" in m.invalid_reasons
+
+
+def test_speed_gained_without_an_engine_is_flagged():
+    # issue 10: the pursuer goes from 5.0 to 7.9 m/s with no drive force at all
+    result = simulate(Scenario(speed=5, duration_after_contact=10))
+    after = result.time >= result.metrics.last_contact_end_s
+    speed = np.hypot(result.pursuer.vx, result.pursuer.vy)[after]
+    assert speed.max() == pytest.approx(7.9, abs=0.1)  # [m/s]
+    m = result.metrics
+    assert "energy_gained_without_power" in m.invalid_reasons
+    # the pursuer's own kinetic energy gain bounds the pair's from above (the target slows)
+    assert 0 < m.energy_gain_after_impact_J < 0.5 * result.pursuer_vehicle.mass * (7.9**2 - 25)
+
+
+def test_throttle_is_a_power_source():
+    """With the target's throttle down the pair may gain energy: not a reason."""
+    m = simulate(Scenario(target_throttle=3.0)).metrics
+    assert m.energy_gain_after_impact_J > 1e3  # [J] the engine's work
+    assert "energy_gained_without_power" not in m.invalid_reasons
+
+
+def test_overlap_beyond_the_crush_limit_is_flagged():
+    result = simulate(Scenario(speed=10, restitution=0.1))
+    m = result.metrics
+    assert m.max_overlap_m == pytest.approx(max(0.0, -result.gap.min()), abs=1e-12)
+    assert m.max_overlap_m > measures.CRUSH_LIMIT
+    assert "overlap_beyond_crush_limit" in m.invalid_reasons
+
+
+def test_single_run_and_batch_give_the_same_validity():
+    scenarios = [Scenario(), Scenario(speed=5, duration_after_contact=10),
+                 Scenario(steering_rate=1780, collision_duration=0.441,
+                          pursuer_steering_after_contact="release")]
+    batch = simulate_batch(scenarios)
+    for i, scenario in enumerate(scenarios):
+        assert batch.metrics(i) == simulate(scenario).metrics
+
+
+def test_reasons_text():
+    assert invalid_reasons(0) == ""
+    assert invalid_reasons(measures.INVALID_PULLING | measures.INVALID_ROLL) == \
+        "pulling_impulse; roll_beyond_linear_model"
+    assert {bit for bit, _ in measures.VALIDITY_REASONS} == {1, 2, 4, 8, 16}
+
+
+# --- the property over the whole accepted input space --------------------------------------
+
+FILE_CHOICES = {"target_vehicle": ["big_sedan", "suv"], "pursuer_vehicle": ["big_sedan", "suv"],
+                "esc_file": ["default"], "driver_file": ["default"]}
+# CI: the times that only stretch a run (steering onset, the wait for contact, the time
+# after it) are drawn up to 10 s and the step count kept to 20 000, so that 2 000 examples
+# take about a minute; the nightly profile (-m slow) draws every key over its whole range
+# up to the engine's own cap (pitsim.config.MAX_STEPS).
+STRETCH = ("steer_start", "max_time_to_contact", "duration_after_contact")
+
+
+def _bounds(field):
+    low = high = None
+    low_open = high_open = False
+    for item in field.metadata:
+        if isinstance(item, annotated_types.Gt):
+            low, low_open = item.gt, True
+        elif isinstance(item, annotated_types.Ge):
+            low = item.ge
+        elif isinstance(item, annotated_types.Lt):
+            high, high_open = item.lt, True
+        elif isinstance(item, annotated_types.Le):
+            high = item.le
+    return low, high, low_open, high_open
+
+
+@functools.lru_cache
+def _vehicle(name):
+    return load_vehicle(name)
+
+
+@st.composite
+def scenarios(draw, full_range: bool):
+    """A Scenario with every key drawn over its accepted range (in the key's input unit)."""
+    values = {}
+    for name, field in Scenario.model_fields.items():
+        choices = getattr(field.annotation, "__args__", None)
+        if name in FILE_CHOICES:
+            values[name] = draw(st.sampled_from(FILE_CHOICES[name]))
+        elif choices and all(isinstance(c, str) for c in choices):
+            values[name] = draw(st.sampled_from(choices))
+        elif _unit_of(field) is not None and name != "time_step":
+            low, high, low_open, high_open = _bounds(field)
+            unit = _unit_of(field)
+            if name in STRETCH and not full_range:
+                high = min(high, 10.0)
+            if name in ("collision_duration", "recontact_duration") and draw(st.booleans()):
+                values[name] = 0.0  # the impulsive limit / the automatic choice
+                continue
+            if name in ("collision_duration", "recontact_duration"):
+                low, low_open = 1e-3, False  # 0 or at least 1 ms
+            if name == "output_interval":
+                continue  # only the sampling of timeseries.csv
+            values[name] = from_si(draw(st.floats(low, high, exclude_min=low_open,
+                                                  exclude_max=high_open)),
+                                   unit.input, unit.si)
+    # the impact points on the bodies: within the chosen cars' overhangs (beyond is refused)
+    target = _vehicle(values["target_vehicle"])
+    pursuer = _vehicle(values["pursuer_vehicle"])
+    values["target_impact_offset"] = draw(st.floats(0.0, target.rear_overhang))
+    values["pursuer_impact_offset"] = draw(st.floats(0.0, pursuer.front_overhang))
+    span = sum(values[k] for k in STRETCH) + values["collision_duration"]
+    steps = 2_000_000 if full_range else 20_000
+    values["time_step"] = draw(st.floats(max(1e-5, span / steps), 0.01))
+    try:
+        return Scenario(**values)
+    except ValueError:  # a rule across keys (ConfigError or pydantic's ValidationError)
+        return None
+
+
+def _check_property(scenario):
+    if scenario is None:
+        event("rejected by a rule across keys")
+        return
+    note(f"--set {' --set '.join(f'{k}={v!r}' for k, v in scenario.model_dump().items())}")
+    try:
+        batch = simulate_batch([scenario])
+    except ConfigError:
+        event("rejected: impact offset beyond the body")
+        return  # not accepted (an impact offset beyond the body, ...): a clear error
+    if batch.status[0] != 0:
+        event(f"no result: {batch.error(0)}")
+        assert batch.error(0)  # no result, and it says why
+        return
+    m = batch.metrics(0)
+    event("valid" if m.valid else "invalid")
+    for reason in filter(None, m.invalid_reasons.split("; ")):
+        event(f"invalid: {reason}")
+    tolerance = measures.energy_tolerance(m.impact_kinetic_energy_J)  # [J]
+    created = m.impact_energy_gain_J > tolerance
+    gained = m.energy_gain_after_impact_J > tolerance and scenario.target_throttle == 0
+    pulled = m.min_normal_impulse_N_s < -measures.PULL_TOLERANCE
+    crushed = m.max_overlap_m > measures.CRUSH_LIMIT
+    rolled = m.max_roll_angle_rad > measures.ROLL_ANGLE_LIMIT or \
+        m.peak_load_transfer > measures.LOAD_TRANSFER_LIMIT
+    flagged = {"energy_created_at_impact": created, "energy_gained_without_power": gained,
+               "pulling_impulse": pulled, "overlap_beyond_crush_limit": crushed,
+               "roll_beyond_linear_model": rolled}
+    # valid: no energy created at an impact, Pn >= 0, no energy gained without an engine,
+    # overlap within the crush limit, roll within the linear model; else the reasons name
+    # exactly the checks that failed
+    assert m.valid == (not any(flagged.values()))
+    assert set(filter(None, m.invalid_reasons.split("; "))) == \
+        {reason for reason, failed in flagged.items() if failed}
+    assert all(math.isfinite(v) for v in (m.peak_j_m_s, m.max_overlap_m, m.validity))
+
+
+@settings(max_examples=2000)
+@given(scenarios(full_range=False))
+def test_every_accepted_input_gives_valid_physics_or_says_why(scenario):
+    _check_property(scenario)
+
+
+@pytest.mark.slow
+@settings(max_examples=20000)
+@given(scenarios(full_range=True))
+def test_every_accepted_input_gives_valid_physics_or_says_why_nightly(scenario):
+    _check_property(scenario)
+
+
+def test_metrics_record_is_declared_once():
+    """The validity is a field of the one metrics record, in the core's order."""
+    assert [f for f in Metrics.__dataclass_fields__][-1] == "validity"
+    assert measures.RunSummary._fields[-1] == "validity"

@@ -135,7 +135,9 @@ def test_a_refused_scheduler_address_ends_within_the_timeout(tmp_path):
 
 
 def test_an_http_server_is_not_a_scheduler(tmp_path):
-    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0),
+                                             http.server.SimpleHTTPRequestHandler)
+    server.daemon_threads = True  # a handler waiting on dask's bytes never blocks shutdown
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
@@ -146,6 +148,7 @@ def test_an_http_server_is_not_a_scheduler(tmp_path):
         assert time.monotonic() - start < 40  # [s] was > 120 s
     finally:
         server.shutdown()
+        server.server_close()
 
 
 def test_a_monte_carlo_where_no_case_succeeds(tmp_path):

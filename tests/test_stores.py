@@ -41,7 +41,7 @@ def test_resume_after_the_vehicle_file_was_edited_refuses(tmp_path):
     store = run_montecarlo(SAMPLES, 8, 1, out, base, chunk=4, fresh=True, progress=False,
                            workers=1)
     group = zarr.open_group(str(store), mode="r")
-    restitution = group["input_restitution"][0]
+    restitution = float(group["input_restitution"][0])
     single = simulate(Scenario(**base, restitution=restitution)).metrics
     assert group["yaw_rate_index_rad_s"][0] == single.yaw_rate_index_rad_s
 
@@ -56,7 +56,7 @@ def test_a_grid_rerun_after_editing_the_esc_file_recomputes(tmp_path):
     base = {**FAST, "duration_after_contact": 2.0, "target_esc": "on", "esc_file": str(esc)}
     axes = [Axis.parse("speed=40,50mph")]
     first = run_grid(axes, base, tmp_path / "grid", progress=False)
-    esc.write_text(default.read_text().replace("yaw_gain = 6000", "yaw_gain = 60000"))
+    esc.write_text(default.read_text().replace("max_pressure = 150", "max_pressure = 30"))
     second = run_grid(axes, base, tmp_path / "grid", progress=False)
     single = simulate(Scenario(**base, speed="50 mph")).metrics
     assert second["heading_change_rad"].values[1] == single.heading_change_rad
@@ -95,6 +95,7 @@ def test_a_second_process_is_refused_while_the_first_writes(tmp_path):
     finally:
         holder.kill()
         holder.wait()
+        holder.stdout.close()
     run_grid([Axis.parse("speed=10,12")], FAST, out, progress=False)  # kill -9 frees it
 
 
@@ -118,6 +119,7 @@ def test_a_store_killed_while_being_created_is_recreated(tmp_path):
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
+        proc.stdout.close()
     assert not (out / "results.zarr").exists()  # never half-made under its own name
     store = run_montecarlo(SAMPLES, 8, 1, out, FAST, chunk=4, resume=True, progress=False,
                            workers=1)

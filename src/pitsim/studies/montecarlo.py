@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
+from pitsim.core.measures import VALIDITY_REASONS
 from pitsim.metrics import Metrics
 from pitsim.progress import CasesProgress
 from pitsim.units import from_si, to_si
@@ -209,6 +210,8 @@ def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool,
     group.attrs["spec"] = json.dumps(spec)
     group.attrs["choices"] = json.dumps(choices)
     group.attrs["keys"] = json.dumps(list(inputs))
+    group.attrs["validity_reasons"] = json.dumps(  # the text of each bit of "validity"
+        {str(bit): name for bit, name in VALIDITY_REASONS})
     for key, column in inputs.items():
         group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"),
                            chunks=(chunk,))
@@ -371,7 +374,9 @@ def _remote_client(address: str):
 
     def connect() -> None:
         try:
-            box["client"] = Client(address, timeout=CONNECT_TIMEOUT)
+            # not the process's default dask scheduler: a client still connecting when it
+            # is given up on would otherwise take over (and hang) every later dask compute
+            box["client"] = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
         except Exception as exc:  # dask raises OSError, TimeoutError, ValueError, ...
             box["error"] = exc
 

@@ -112,7 +112,7 @@ def test_restitution_out_of_range():
 
 
 def test_zero_speed():
-    one_clear_error(pitsim("run", "--set", "speed=0"), "speed", "> 0 m/s")
+    one_clear_error(pitsim("run", "--set", "speed=0"), "speed", "between 0.1 m/s and 70 m/s")
 
 
 def test_wrong_unit():

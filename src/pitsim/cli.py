@@ -426,12 +426,13 @@ def esc(
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
     for column in ("case", "spins out", "heading change [deg]", "peak yaw rate [deg/s]",
-                   "peak sideslip [deg]"):
+                   "peak sideslip [deg]", "physics"):
         table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
                       f"{case['heading_change_end_deg']:.0f}",
-                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}")
+                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}",
+                      "valid" if case["valid"] else f"INVALID: {case['invalid_reasons']}")
     console.print(table)
     console.print(f"wrote Figs. 10-13 and esc_summary.json into {out}/")
 
@@ -472,6 +473,7 @@ def rollover(
                              + (" LIFT" if case["wheel_lift"] else ""))
             table.add_row(f"{vehicle} ({ssf[vehicle]:.2f})", f"{mu:g}", *cells)
     console.print(table)
+    _invalid_line(summary, "rollover.csv")
     console.print(f"wrote rollover.png, rollover_timeseries.png, rollover.csv and "
                   f"rollover_summary.json into {out}/")
 
@@ -508,8 +510,17 @@ def drivetrain(
     for (severity, throttle), values in rows.items():
         table.add_row(severity, f"{throttle:g}", *(f"{values[d]:.0f}" for d in DRIVETRAINS))
     console.print(table)
+    _invalid_line(summary, "drivetrain.csv")
     console.print(f"wrote drivetrain.png, drivetrain_timeseries.png, drivetrain.csv and "
                   f"drivetrain_summary.json into {out}/")
+
+
+def _invalid_line(summary: dict, table: str) -> None:
+    """How many of a small study's cases have invalid physics, if any."""
+    if summary["invalid_cases"]:
+        console.print(f"{summary['invalid_cases']} of {len(summary['cases'])} cases have "
+                      f"invalid physics (invalid_reasons in {table}; README, 'What valid "
+                      "means')", highlight=False)
 
 
 def main() -> None:

@@ -278,3 +278,16 @@ def test_json_of_the_impact_command_is_finite(tmp_path):
     assert result.exit_code == 0, result.output
     data = json.loads(result.output, parse_constant=lambda c: pytest.fail(c))
     assert data["peak_force_N"] is None or math.isfinite(data["peak_force_N"])
+
+
+def test_a_sampled_case_beyond_the_body_fails_alone(tmp_path):
+    """An impact offset beyond the target's rear overhang (1.05 m) is refused per case; the
+    study goes on (before, the whole chunk's task failed and with it the study)."""
+    result = invoke("study", "montecarlo", "--sample", "target_impact_offset=uniform(0.5,1.6)",
+                    "--n", "12", "--set", "duration_after_contact=0.3", "--quiet",
+                    "--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    stats = json.loads((tmp_path / "statistics.json").read_text())
+    assert 0 < stats["failed_reasons"]["inconsistent input (e.g. an impact offset beyond the "
+                                        "car's body)"] < 12
+    assert stats["succeeded"] + stats["failed"] == 12

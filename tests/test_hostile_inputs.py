@@ -291,3 +291,15 @@ def test_a_sampled_case_beyond_the_body_fails_alone(tmp_path):
     assert 0 < stats["failed_reasons"]["inconsistent input (e.g. an impact offset beyond the "
                                         "car's body)"] < 12
     assert stats["succeeded"] + stats["failed"] == 12
+
+
+def test_a_full_disk_in_a_study(tmp_path, monkeypatch):
+    from pitsim.studies import grid
+
+    def full(dataset, out):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out / "results.zarr"))
+
+    monkeypatch.setattr(grid, "write_results", full)
+    result = invoke("study", "grid", "--vary", "speed=10,12", "--set",
+                    "duration_after_contact=0.3", "--quiet", "--out", tmp_path)
+    one_clear_line(result, cli.CANNOT_WRITE, "No space left on device")

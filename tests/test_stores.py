@@ -140,3 +140,17 @@ def test_a_half_made_store_of_an_older_version_says_what_to_do(tmp_path):
                    workers=1)
     assert time.monotonic() - start < 120
     assert np.all(zarr.open_group(str(store), mode="r")["status"][:] >= 0)
+
+
+def test_fresh_discards_a_grid_s_finished_cases(tmp_path, monkeypatch):
+    from pitsim.studies import grid
+
+    axes = [Axis.parse("speed=10,12")]
+    run_grid(axes, FAST, tmp_path, progress=False)
+    calls = []
+    real = grid.run_cases
+    monkeypatch.setattr(grid, "run_cases", lambda s: calls.extend(s) or real(s))
+    run_grid(axes, FAST, tmp_path, progress=False)
+    assert calls == []  # reused
+    run_grid(axes, FAST, tmp_path, progress=False, fresh=True)
+    assert len(calls) == 2  # recomputed

@@ -66,7 +66,8 @@ def fingerprint(result) -> dict:
         series[f"brake_{w}"] = result.brake_pressure[:, w]
     return {
         "n_samples": n,
-        "metrics": {k: float(v) for k, v in result.metrics.as_dict().items()},
+        "metrics": {k: float(v) for k, v in result.metrics.as_dict().items()
+                    if not isinstance(v, str)},
         "contacts": [{k: float(v) for k, v in c.as_dict().items() if not isinstance(v, str)}
                      for c in result.contacts],
         "samples": {k: [float(x) for x in v[index]] for k, v in series.items()},

@@ -2,6 +2,7 @@
 ``pitsim run`` runs, saved files reproduce the run, the views keep the physics, studies
 load their cases exactly. (The browser tests are in test_app_browser.py.)"""
 
+import dataclasses
 import html
 import json
 import math
@@ -268,7 +269,7 @@ def test_studies_are_found_and_their_cases_load_exactly(study_folder):
         for case in (0, n - 1):
             page.load_case(case)
             assert page.error.object == ""
-            shown = page.view.result.metrics.as_dict()
+            shown = dataclasses.asdict(page.view.result.metrics)  # the declared fields
             stored = {k: study.metrics[k][case] for k in shown}
             assert shown == pytest.approx(stored, rel=0, abs=0)  # the study's own numbers
     grid = open_study(study_folder / "grid")

@@ -10,8 +10,9 @@ import math
 import tomllib
 
 import annotated_types
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from pitsim.config import (
     ImpactCase,
@@ -56,12 +57,15 @@ def _si(values: dict) -> dict:
 @settings(max_examples=300, deadline=None)
 @given(model_values(Scenario, {}))
 def test_scenario_round_trips_through_python_toml_and_set(values):
-    scenario = Scenario(**_si(values))
+    try:
+        scenario = Scenario(**_si(values))
+    except ValidationError:  # a combination the model refuses (a window under 1 ms, ...)
+        assume(False)
     dump = scenario.model_dump()
     assert Scenario(**dump) == scenario
     assert Scenario(**tomllib.loads(to_toml(scenario))) == scenario
     pairs = [f"{key}={value!r}" if not isinstance(value, str) else f"{key}={value}"
-             for key, value in dump.items()]
+             for key, value in dump.items() if value is not None]  # None: the default
     assert load_scenario(None, dict(map(parse_assignment, pairs))) == scenario
 
 

@@ -76,7 +76,21 @@ def _root(version: Annotated[bool, typer.Option(
     """Vehicle dynamics of the Precision Immobilization Technique (PIT)."""
 
 
-def _fail(message: str, code: int = 2) -> None:
+BAD_INPUT = 2  # exit codes (README, "Exit codes")
+NO_RESULT = 3  # the physics gave no answer: no contact, a failed collision solve, ...
+INVALID_PHYSICS = 4  # results written, but the physics of the run is not valid
+CANNOT_WRITE = 5  # an output cannot be written (permissions, a full disk, ...)
+
+
+def _cannot_write(exc: OSError) -> None:
+    """One line for an output that cannot be written, and exit CANNOT_WRITE."""
+    from pitsim.config import shown_name
+
+    where = f" {shown_name(exc.filename)}" if exc.filename else ""
+    _fail(f"cannot write{where}: {exc.strerror or exc}", CANNOT_WRITE)
+
+
+def _fail(message: str, code: int = BAD_INPUT) -> None:
     for line in str(message).splitlines():
         print(f"error: {line}", file=sys.stderr)  # unwrapped: one problem, one line
     raise typer.Exit(code)
@@ -154,6 +168,8 @@ def _summary_table(result) -> Table:
         ("spun out (|heading change| > 90 deg)", "yes" if m.spin_out else "no", ""),
         ("peak |load transfer ratio| (1: two-wheel lift)",
          f"{m.peak_load_transfer:.2f}" + (" LIFT" if m.wheel_lift else ""), ""),
+        ("physics valid (README: what valid means)",
+         "yes" if m.valid else f"NO: {m.invalid_reasons}", ""),
     ]
     for row in rows:
         table.add_row(*row)
@@ -184,28 +200,39 @@ def run(
             console.print("compiling the core for this machine (once, about 20 s) ...",
                           style="dim")
         result = simulate(chosen)
-    except (ConfigError, SimulationError) as exc:
+    except ConfigError as exc:
         _fail(str(exc))
+    except SimulationError as exc:
+        _fail(str(exc), NO_RESULT)
+    from pitsim.studies import prepare_folder
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        prepare_folder(out)
+        from pitsim.tables import write_table
+
+        _write_json(out / "summary.json", result.summary())
+        _write_atomic(out / "scenario.toml",
+                      lambda tmp: tmp.write_text(to_toml(result.scenario)))
+        table = write_table(result.timeseries(), out / "timeseries", table_format)
+        _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
+        _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+        if animate:
+            from pitsim.animate import animate_run
+
+            _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+    except ConfigError as exc:
+        _fail(str(exc))
     except OSError as exc:
-        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
-    _write_json(out / "summary.json", result.summary())
-    _write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
-    from pitsim.tables import write_table
-
-    table = write_table(result.timeseries(), out / "timeseries", table_format)
-    _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
-    _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
-    if animate:
-        from pitsim.animate import animate_run
-
-        _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+        _cannot_write(exc)
     if not quiet:
         console.print(_summary_table(result))
         console.print(f"wrote {out}/summary.json, scenario.toml, {table.name}, "
                       f"trajectory.png, states.png", soft_wrap=True)
     _print_warnings([late_recontact_warning(result.contacts)])
+    if not result.metrics.valid:
+        print(f"warning: the physics of this run is not valid ({result.metrics.invalid_reasons})"
+              "; see README, 'What valid means'", file=sys.stderr)
+        raise typer.Exit(INVALID_PHYSICS)
 
 
 @app.command()
@@ -395,6 +422,8 @@ def study_grid(
         "--scheduler", help="run on a running dask scheduler, tcp://HOST:PORT")] = None,
     workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
     chunk: Annotated[int, typer.Option("--chunk", help="cases per dask task")] = 200,
+    fresh: Annotated[bool, typer.Option(
+        "--fresh", help="discard the finished cases in --out and start afresh")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar")] = False,
     table_format: FormatOption = "csv",
 ) -> None:
@@ -408,17 +437,21 @@ def study_grid(
         axes = [Axis.parse(v) for v in vary]
         base = dict(parse_assignment(a) for a in assignments or [])
         dataset = run_grid(axes, base, out, progress=not quiet, distributed=distributed,
-                           scheduler=scheduler, workers=workers, chunk=chunk,
+                           scheduler=scheduler, workers=workers, chunk=chunk, fresh=fresh,
                            table_format=table_format)
     except ConfigError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     except KeyboardInterrupt:
         _interrupted(f"the finished cases are kept in {out}/; run the same command again "
                      "to continue")
     failed = int((dataset["error"].values != "").sum())
+    invalid = int((dataset["invalid_reasons"].values != "").sum())
     if not quiet:
-        console.print(f"{dataset['error'].size} cases ({failed} without result) in {out}/: "
-                      f"results.zarr, results.{table_format}")
+        console.print(f"{dataset['error'].size} cases ({failed} without result, {invalid} "
+                      f"with invalid physics: see invalid_reasons) in {out}/: results.zarr, "
+                      f"results.{table_format}", highlight=False)
     late = int((dataset["last_contact_time_s"] - dataset["first_contact_time_s"]
                 > LATE_RECONTACT).sum())
     if late:
@@ -444,6 +477,8 @@ def study_montecarlo(
     workers: Annotated[int, typer.Option("--workers", help="local cluster size")] = 2,
     resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted study")] =
     False,
+    fresh: Annotated[bool, typer.Option(
+        "--fresh", help="discard the study in --out and start afresh")] = False,
     j_threshold: Annotated[float, typer.Option(
         "--j-threshold", help="report P(peak J above this) [m/s]")] = 15.0,
     risk_map: Annotated[str | None, typer.Option(
@@ -452,6 +487,9 @@ def study_montecarlo(
     timeseries: Annotated[int, typer.Option(
         "--timeseries", metavar="N",
         help="also write the full time series of the first N cases (DIR/timeseries/)")] = 0,
+    include_invalid: Annotated[bool, typer.Option(
+        "--include-invalid", help="count the cases whose physics is not valid in the "
+                                  "statistics and plots too (default: left out)")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar or table")] = False,
     table_format: FormatOption = "csv",
 ) -> None:
@@ -479,34 +517,59 @@ def study_montecarlo(
                                   f"({', '.join(keys)})")
         else:
             chosen = tuple(keys[:2]) if len(keys) >= 2 else None
+        if not math.isfinite(j_threshold):
+            raise ConfigError(f"--j-threshold {j_threshold}: must be a finite speed in m/s")
+        if timeseries < 0:
+            raise ConfigError(f"--timeseries {timeseries}: must be 0 or more cases")
         store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
-                               progress=not quiet, workers=workers)
-        stats = statistics(store, j_threshold)  # --resume of a finished store redoes these
+                               progress=not quiet, workers=workers, fresh=fresh)
+        # --resume of a finished store redoes these
+        stats = statistics(store, j_threshold, include_invalid)
         _write_json(out / "statistics.json", stats)
         write_table(open_study(out).to_xarray(), out / "results", table_format)
-        plot_montecarlo(store, out, chosen)
-        if timeseries > 0:
-            write_case_timeseries(store, base, timeseries, out, table_format)
+        plotted = plot_montecarlo(store, out, chosen, include_invalid=include_invalid)
+        written = write_case_timeseries(store, base, timeseries, out,
+                                        table_format) if timeseries > 0 else []
     except ConfigError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     except KeyboardInterrupt:
         _interrupted(f"the finished cases are kept in {out}/results.zarr; continue with the "
                      "same command and --resume")
+    if not stats["succeeded"]:
+        reasons = ", ".join(f"{why}: {count}" for why, count in stats["failed_reasons"].items())
+        _fail(f"none of the {stats['cases']} cases gave a result ({reasons})", NO_RESULT)
     if quiet:
         return
-    p = stats["p_spin_out"]
-    q = stats["p_peak_j_above"]
-    lift = stats["p_wheel_lift"]
     console.print(f"{stats['succeeded']} of {stats['cases']} cases succeeded "
-                  f"({stats['failed']} without result)")
-    console.print(f"P(spin-out) = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
-                  f"{p['ci95'][1]:.4f}); P(peak J > {q['threshold_m_s']:g} m/s) = "
-                  f"{q['estimate']:.4f} (95 % CI {q['ci95'][0]:.4f}-{q['ci95'][1]:.4f})")
-    console.print(f"P(two-wheel lift) = {lift['estimate']:.4f} (95 % CI "
-                  f"{lift['ci95'][0]:.4f}-{lift['ci95'][1]:.4f})")
-    console.print(f"wrote {out}/results.zarr, results.{table_format}, statistics.json, "
-                  "histograms.png"
-                  + (", risk_map.png" if chosen else ""))
+                  f"({stats['failed']} without result); {stats['invalid']} with invalid "
+                  "physics, " + ("counted" if include_invalid else
+                                 "left out of the probabilities (--include-invalid counts "
+                                 "them)"), highlight=False)
+    if stats["invalid_reasons"]:
+        console.print("invalid: " + ", ".join(f"{reason} {count}" for reason, count in
+                                              stats["invalid_reasons"].items()),
+                      highlight=False)
+    if not stats["counted"]:
+        console.print("no case to count: no probabilities, no plots", highlight=False)
+    else:
+        console.print(f"over {stats['counted']} cases: "
+                      f"{_probability('P(spin-out)', stats['p_spin_out'])}; "
+                      + _probability(f"P(peak J > {stats['p_peak_j_above']['threshold_m_s']:g} "
+                                     "m/s)", stats["p_peak_j_above"]), highlight=False)
+        console.print(_probability("P(two-wheel lift)", stats["p_wheel_lift"]),
+                      highlight=False)
+    console.print(f"wrote {out}/results.zarr, results.{table_format}, statistics.json"
+                  + "".join(f", {p.name}" for p in plotted if p.suffix == ".png"))
+    if timeseries > 0:
+        console.print(f"time series of {len(written)} of the first {timeseries} cases in "
+                      f"{out}/timeseries/ (cases without a result have none)", highlight=False)
+
+
+def _probability(label: str, p: dict) -> str:
+    return (f"{label} = {p['estimate']:.4f} (95 % CI {p['ci95'][0]:.4f}-"
+            f"{p['ci95'][1]:.4f})")
 
 
 @app.command()
@@ -517,7 +580,12 @@ def figures(
     """Regenerate the paper's figures 6-9 (PNG and SVG, with the data behind them)."""
     from pitsim.studies.paper import paper_figures
 
-    made = paper_figures(out, progress=not quiet)
+    try:
+        made = paper_figures(out, progress=not quiet)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     if not quiet:
         console.print(f"wrote Figs. 6-9 into {out}/ (fig6..fig9 .png/.svg, tables.md, data "
                       f"folders fig6/, fig7/, fig8/, fig9_timeseries.csv)")
@@ -540,19 +608,26 @@ def esc(
     esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    made = esc_study(out, animate=animate, pursuer=pursuer, table_format=table_format)
+    try:
+        made = esc_study(out, animate=animate, pursuer=pursuer,
+                         table_format=table_format)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     _print_warnings(made["warnings"])
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
     for column in ("case", "spins out", "heading change [deg]", "peak yaw rate [deg/s]",
-                   "peak sideslip [deg]", "contacts", "last contact [s]"):
+                   "peak sideslip [deg]", "contacts", "last contact [s]", "physics"):
         table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
                       f"{case['heading_change_end_deg']:.0f}",
                       f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}",
-                      str(case["n_contacts"]), f"{case['last_contact_time_s']:.2f}")
+                      str(case["n_contacts"]), f"{case['last_contact_time_s']:.2f}",
+                      "valid" if case["valid"] else f"INVALID: {case['invalid_reasons']}")
     console.print(table)
     console.print(f"wrote Figs. 10-13 and esc_summary.json into {out}/")
 
@@ -569,7 +644,12 @@ def rollover(
     rollover_summary.json."""
     from pitsim.studies.rollover import rollover_study
 
-    summary = rollover_study(out, table_format=table_format)
+    try:
+        summary = rollover_study(out, table_format=table_format)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     _print_warnings(summary["warnings"])
     if quiet:
         return
@@ -590,6 +670,7 @@ def rollover(
                              + (" LIFT" if case["wheel_lift"] else ""))
             table.add_row(f"{vehicle} ({ssf[vehicle]:.2f})", f"{mu:g}", *cells)
     console.print(table)
+    _invalid_line(summary, "rollover.csv")
     console.print(f"wrote rollover.png, rollover_timeseries.png, rollover.csv and "
                   f"rollover_summary.json into {out}/")
 
@@ -607,7 +688,12 @@ def drivetrain(
     drivetrain_summary.json."""
     from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
 
-    summary = drivetrain_study(out, table_format=table_format)
+    try:
+        summary = drivetrain_study(out, table_format=table_format)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
     _print_warnings(summary["warnings"])
     if quiet:
         return
@@ -623,8 +709,17 @@ def drivetrain(
     for (severity, throttle), values in rows.items():
         table.add_row(severity, f"{throttle:g}", *(f"{values[d]:.0f}" for d in DRIVETRAINS))
     console.print(table)
+    _invalid_line(summary, "drivetrain.csv")
     console.print(f"wrote drivetrain.png, drivetrain_timeseries.png, drivetrain.csv and "
                   f"drivetrain_summary.json into {out}/")
+
+
+def _invalid_line(summary: dict, table: str) -> None:
+    """How many of a small study's cases have invalid physics, if any."""
+    if summary["invalid_cases"]:
+        console.print(f"{summary['invalid_cases']} of {len(summary['cases'])} cases have "
+                      f"invalid physics (invalid_reasons in {table}; README, 'What valid "
+                      "means')", highlight=False)
 
 
 @app.command("app")

@@ -450,7 +450,11 @@ class BatchResult(_Labelled):
             "scenario": json.dumps(self.constants or {}, default=str)})
 
 
-_STATUS_TEXT = {
+STATUS_BAD_INPUT = 100  # a study's case whose keys contradict each other (never run)
+STATUS_CORE_ERROR = 101  # the compiled core raised (a numerical breakdown) for this case
+STATUS_TEXT = {
+    STATUS_BAD_INPUT: "inconsistent input (e.g. an impact offset beyond the car's body)",
+    STATUS_CORE_ERROR: "the physics broke down (a singular solve in the compiled core)",
     engine.STATUS_NO_CONTACT: "the pursuer never reached the target",
     engine.STATUS_NOT_CONVERGED: "the collision model did not converge",
     engine.STATUS_NOT_FINITE: "a state became infinite or NaN",
@@ -463,7 +467,7 @@ def status_text(status: int) -> str:
     """Why a case of this core status has no result (``""`` for 0, OK)."""
     if status == engine.STATUS_OK:
         return ""
-    return _STATUS_TEXT.get(status, f"unknown core status {status}")
+    return STATUS_TEXT.get(status, f"unknown core status {status}")
 
 
 def batch_inputs(scenarios: list[Scenario]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

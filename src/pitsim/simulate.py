@@ -16,6 +16,7 @@ from pitsim.config import (
     ConfigError,
     Scenario,
     Vehicle,
+    is_existing_file,
     load_driver,
     load_esc,
     load_vehicle,
@@ -32,8 +33,15 @@ from pitsim.core.impact import (
 from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
-from pitsim.metrics import Metrics, index_j, metrics_of, yaw_weight
-from pitsim.results import BatchResult, Contact, batch_inputs
+from pitsim.metrics import Metrics, index_j, metrics_of, validity_record, yaw_weight
+from pitsim.results import (  # noqa: F401 (the statuses: also pitsim.simulate's)
+    STATUS_BAD_INPUT,
+    STATUS_CORE_ERROR,
+    STATUS_TEXT,
+    BatchResult,
+    Contact,
+    batch_inputs,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -156,6 +164,7 @@ class Result:
         return {
             "pitsim_version": _version(),
             "metrics": self.metrics.as_dict(),
+            "validity": validity_record(self.metrics),
             "scenario": self.scenario.model_dump(),
             "scenario_units": "SI (m, s, kg, rad); speeds m/s, rates rad/s",
             "target_vehicle": self.target_vehicle.model_dump(),
@@ -348,7 +357,11 @@ def simulate(scenario: Scenario | None = None) -> Result:
     pursuer = _cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
     params = target_params(scenario, target)
-    raw = engine.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
+    try:
+        raw = engine.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
+    except Exception as exc:  # a numerical breakdown in the compiled core (a singular solve)
+        raise SimulationError(f"the physics broke down for this scenario ({_core_error(exc)})"
+                              ) from None
     _check_status(raw, scenario)
     n = raw.n_samples
     time = raw.time[:n].copy()
@@ -360,7 +373,7 @@ def simulate(scenario: Scenario | None = None) -> Result:
     gap = raw.gap[:n].copy()
     options = inputs[2]
     load_transfer = load_transfer_series(raw, params, options)
-    metrics = metrics_of(raw, params, load_transfer)
+    metrics = metrics_of(raw, params, pursuer.params(), load_transfer)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,
                   metrics, load_transfer)
@@ -381,16 +394,23 @@ def _check_status(raw, scenario: Scenario) -> None:
             f"{math.degrees(scenario.steering_rate):g} deg/s)")
     if raw.status == engine.STATUS_NOT_CONVERGED:
         row = Contact.from_row(raw.contacts[raw.n_contacts - 1])
+        hints = []  # only the changes that apply to this scenario
+        if scenario.collision_model != "consistent":
+            hints.append("collision_model = 'consistent'")
+        if scenario.collision_duration > 0:
+            hints.append("a shorter collision_duration (0: the impulsive limit)")
+        if scenario.slip_model == "paper":
+            hints.append("slip_model = 'bounded'")
         raise SimulationError(
             f"the collision model did not converge for contact {raw.n_contacts - 1} at "
             f"t = {row.time:.4f} s (Newton: {row.iterations} iterations, residual "
-            f"{row.residual:.2e}); try collision_model = 'consistent', a shorter "
-            f"collision_duration, or slip_model = 'bounded'")
+            f"{row.residual:.2e})" + (f"; try {' or '.join(hints)}" if hints else ""))
     if raw.status == engine.STATUS_NOT_FINITE:
+        why = ("; with slip_model = 'paper' this happens when a car's vx reaches 0 (the "
+               "paper's slip divides by vx): use slip_model = 'bounded'"
+               if scenario.slip_model == "paper" else "")
         raise SimulationError(
-            f"a state became infinite or NaN at t = {raw.time[raw.n_samples - 1]:.4f} s; with "
-            f"slip_model = 'paper' this happens when a car's vx reaches 0 (the paper's slip "
-            f"divides by vx): use slip_model = 'bounded'")
+            f"a state became infinite or NaN at t = {raw.time[raw.n_samples - 1]:.4f} s{why}")
     if raw.status == engine.STATUS_TOO_MANY_CONTACTS:
         raise SimulationError(
             f"more than {MAX_CONTACTS} contacts: the cars stay locked together; shorten "
@@ -425,7 +445,7 @@ _VEHICLES: dict[tuple, Vehicle] = {}
 def _cached_vehicle(name: str, label: str) -> Vehicle:
     """load_vehicle, remembered per preset name or per file and its modification time."""
     path = Path(name)
-    stamp = path.stat().st_mtime_ns if path.is_file() else None
+    stamp = path.stat().st_mtime_ns if is_existing_file(path) else None
     key = (name, label, stamp)
     if key not in _VEHICLES:
         _VEHICLES[key] = load_vehicle(name, label)
@@ -466,5 +486,24 @@ def simulate_rows(rows: np.ndarray) -> BatchResult:
     """Run packed rows (pack_scenario) in parallel."""
     from pitsim.core.batch import run_batch
 
-    status, summaries = run_batch(np.ascontiguousarray(rows, dtype=np.float64))
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    try:
+        status, summaries = run_batch(rows)
+    except Exception:  # one case broke the core down, and with it the parallel batch:
+        # run the cases one by one, so that the others keep their results
+        status = np.full(len(rows), STATUS_CORE_ERROR, dtype=np.int64)
+        summaries = np.full((len(rows), len(fields(Metrics))), np.nan)
+        for i in range(len(rows)):
+            try:
+                one_status, one_summary = run_batch(rows[i:i + 1])
+            except Exception:
+                continue
+            status[i], summaries[i] = one_status[0], one_summary[0]
     return BatchResult(status, summaries)
+
+
+def _core_error(exc: BaseException) -> str:
+    """The innermost cause of an error the compiled core raised, in one line."""
+    while exc.__cause__ is not None:
+        exc = exc.__cause__
+    return f"{type(exc).__name__}: {str(exc)[:160]}"

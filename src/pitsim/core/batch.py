@@ -107,7 +107,7 @@ def run_batch(rows):
                            tables)
         status[i] = raw.status
         if raw.status == 0:
-            s = run_summary(raw, target, load_transfer_series(raw, target, options))
+            s = run_summary(raw, target, pursuer, load_transfer_series(raw, target, options))
             for j in range(N_SUMMARY):
                 summaries[i, j] = s[j]
     return status, summaries

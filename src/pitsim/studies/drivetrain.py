@@ -24,7 +24,12 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
-from pitsim.studies import write_cases  # noqa: E402
+from pitsim.studies import (  # noqa: E402
+    count_invalid,
+    prepare_folder,
+    validity_columns,
+    write_cases,
+)
 
 MPH = 0.44704
 COMMON = {"speed": 50 * MPH, "pursuer_after_contact": "brake",
@@ -43,7 +48,7 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
     """Run the study; write drivetrain.png/svg, drivetrain_timeseries.png/svg,
     drivetrain.csv and drivetrain_summary.json into ``out``; return the summary."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     cases = []
     warnings = []
     series = {}
@@ -62,7 +67,8 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
                                                                 result.target.vy[-1])),
                               "n_contacts": len(result.contacts),
                               "last_contact_time_s": contact_counts(result)[
-                                  "last_contact_time_s"]})
+                                  "last_contact_time_s"],
+                              **validity_columns(m)})
                 warning = late_recontact_warning(
                     result.contacts, f"{severity} PIT, throttle {throttle:g} m/s^2, "
                     f"{drivetrain}")
@@ -72,8 +78,8 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
                     series[(severity, throttle, drivetrain)] = result
     summary = {"what": "the PIT of the ESC study at 50 mph, no ESC, no driver; the target's "
                        "throttle held after the contact",
-               "scenario": {**COMMON, "severity": SEVERITY}, "cases": cases,
-               "warnings": warnings}
+               "scenario": {**COMMON, "severity": SEVERITY}, **count_invalid(cases),
+               "cases": cases, "warnings": warnings}
     write_cases(out, "drivetrain", summary, table_format)
     _plot_outcomes(cases, out)
     _plot_series(series, out)

@@ -35,6 +35,7 @@ from pitsim.simulate import (  # noqa: E402
     late_recontact_warning,
     simulate,
 )
+from pitsim.studies import prepare_folder, validity_columns  # noqa: E402
 from pitsim.tables import write_json, write_table  # noqa: E402
 
 MPH = 0.44704
@@ -85,6 +86,7 @@ def case_summary(result: Result) -> dict:
         "contacts": [{"time_s": c.time, "model": c.model, "episode": c.episode,
                       "impulse_N_s": math.hypot(c.impulse_x, c.impulse_y)}
                      for c in result.contacts],
+        **validity_columns(m),
         "impact": {
             "speed_m_s": s.speed,
             "lateral_clearance_m": s.lateral_clearance,
@@ -200,7 +202,7 @@ def esc_study(out: str | Path, animate: bool = False, pursuer: str = PURSUER_DEF
     and with ``animate`` a GIF of each case (mild_esc_on.gif, ...). The returned "warnings"
     are late re-contacts."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     results = {(sev, esc): simulate(esc_scenario(sev, esc, pursuer))
                for sev in ("mild", "severe") for esc in ("on", "off")}
     summary = {f"{sev}_esc_{esc}": case_summary(r) for (sev, esc), r in results.items()}

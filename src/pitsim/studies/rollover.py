@@ -22,7 +22,12 @@ import numpy as np  # noqa: E402
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
-from pitsim.studies import write_cases  # noqa: E402
+from pitsim.studies import (  # noqa: E402
+    count_invalid,
+    prepare_folder,
+    validity_columns,
+    write_cases,
+)
 
 MPH = 0.44704
 VEHICLES = ("big_sedan", "suv")
@@ -44,7 +49,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
     """Run the study; write rollover.png/svg, rollover_timeseries.png/svg, rollover.csv (or
     .parquet) and rollover_summary.json into ``out``; return the summary."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_folder(out)
     cases = []
     warnings = []
     for vehicle in vehicles:
@@ -60,7 +65,8 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
                               "wheel_lift": m.wheel_lift, "spin_out": m.spin_out,
                               "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
                               "n_contacts": counts["n_contacts"],
-                              "last_contact_time_s": counts["last_contact_time_s"]})
+                              "last_contact_time_s": counts["last_contact_time_s"],
+                              **validity_columns(m)})
                 warning = late_recontact_warning(result.contacts,
                                                  f"{vehicle}, {mph} mph, mu_R = {mu:g}")
                 if warning:
@@ -71,6 +77,7 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
         "static_stability_factor": {v: static_stability_factor(v) for v in vehicles},
         "quasi_static_limit": {f"{v}, mu={mu}": mu / static_stability_factor(v)
                                for v in vehicles for mu in frictions},
+        **count_invalid(cases),
         "cases": cases,
         "warnings": warnings,
     }

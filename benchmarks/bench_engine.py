@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 
 from pitsim import Scenario, simulate
 from pitsim.config import load_vehicle
-from pitsim.simulate import core_inputs, pack_scenario, simulate_rows
+from pitsim.simulation import core_inputs, pack_scenario, simulate_rows
 
 CORE_MODULES = ("types", "tires", "vehicle", "contact", "control", "impact")
 

@@ -100,3 +100,14 @@ def test_api_reference_builds_without_warnings(tmp_path):
     page = (tmp_path / "site" / "api" / "index.html").read_text()
     for name in ("simulate_batch", "open_study", "to_dataframe", "write_table"):
         assert name in page
+
+
+def test_no_module_is_shadowed_by_a_function_of_the_same_name():
+    import importlib
+
+    # pitsim.simulate is the function; its module is pitsim.simulation (the README's
+    # pitsim.simulate.simulate_batch raised AttributeError before)
+    assert callable(pitsim.simulate)
+    module = importlib.import_module("pitsim.simulation")
+    assert module.simulate is pitsim.simulate
+    assert module.simulate_batch is pitsim.simulate_batch

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from pitsim import Scenario, simulate
-from pitsim.simulate import simulate_batch
+from pitsim.simulation import simulate_batch
 
 
 def test_batch_equals_single_runs():

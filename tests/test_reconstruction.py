@@ -624,7 +624,7 @@ def test_run_summary_has_the_impact_outputs():
     zero time), pushed from the right rear (PDOF 90-180 deg, about
     4-5 o'clock), and the energy shares add up to the loss."""
     from pitsim.config import Scenario
-    from pitsim.simulate import simulate
+    from pitsim.simulation import simulate
 
     result = simulate(Scenario(collision_duration=0.0, duration_after_contact=0.5))
     contact = result.summary()["contacts"][0]
@@ -666,7 +666,7 @@ def test_files_in_a_toml_resolve_from_its_folder(tmp_path, monkeypatch):
     missing = tmp_path / "other.toml"
     missing.write_text('target_vehicle = "cars/nope.toml"\n')
     from pitsim.config import ConfigError
-    from pitsim.simulate import simulate
+    from pitsim.simulation import simulate
 
     with pytest.raises(ConfigError, match=str(tmp_path / "cars" / "nope.toml")):
         simulate(load_scenario(missing))

@@ -24,7 +24,7 @@ from pitsim.config import (
     parse_assignment,
     to_toml,
 )
-from pitsim.simulate import simulate
+from pitsim.simulation import simulate
 
 
 def _bounds(field):

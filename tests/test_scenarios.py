@@ -12,7 +12,7 @@ from pitsim.core.control import brake_pressure_for
 from pitsim.core.tires import SLIP_BOUNDED
 from pitsim.core.types import GRAVITY, VehicleState
 from pitsim.core.vehicle import four_dof_derivatives
-from pitsim.simulate import SimulationError, late_recontact_warning
+from pitsim.simulation import SimulationError, late_recontact_warning
 from pitsim.studies.esc import esc_scenario
 
 ESC_CASES = [(sev, esc) for sev in ("mild", "severe") for esc in ("on", "off")]
@@ -240,7 +240,7 @@ def test_the_old_key_and_bad_tables_give_one_clear_line(tmp_path):
 
 def test_the_batch_path_carries_the_tables_and_the_new_keys():
     """Packed rows of different table lengths (padded) give the single runs' metrics."""
-    from pitsim.simulate import simulate_batch
+    from pitsim.simulation import simulate_batch
 
     scenarios = [
         Scenario(),

@@ -9,7 +9,7 @@ import pytest
 from pitsim import Scenario, simulate
 from pitsim.config import ConfigError
 from pitsim.core.contact import clearance_eq2, corner_geometry
-from pitsim.simulate import SimulationError
+from pitsim.simulation import SimulationError
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from pitsim import Scenario, simulate
 from pitsim.config import ConfigError, _unit_of, load_vehicle
 from pitsim.core import measures
 from pitsim.metrics import Metrics, invalid_reasons
-from pitsim.simulate import simulate_batch
+from pitsim.simulation import simulate_batch
 from pitsim.units import from_si
 
 

@@ -13,7 +13,7 @@ from importlib import metadata as _metadata
 from pitsim.config import ConfigError, Scenario, Vehicle, load_scenario, load_vehicle
 from pitsim.metrics import Metrics
 from pitsim.results import BatchResult, Contact, StudyResult, grid, monte_carlo, open_study
-from pitsim.simulate import Result, SimulationError, Track, simulate, simulate_batch
+from pitsim.simulation import Result, SimulationError, Track, simulate, simulate_batch
 
 __all__ = [
     "BatchResult",

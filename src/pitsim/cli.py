@@ -191,7 +191,7 @@ def run(
     """Simulate one PIT maneuver; write summary.json, scenario.toml, timeseries.csv (or
     .parquet), trajectory.png and states.png into --out."""
     from pitsim.plots import plot_states, plot_trajectory
-    from pitsim.simulate import SimulationError, late_recontact_warning, simulate
+    from pitsim.simulation import SimulationError, late_recontact_warning, simulate
 
     try:
         overrides = dict(parse_assignment(a) for a in assignments or [])
@@ -430,7 +430,7 @@ def study_grid(
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
     Writes results.zarr (xarray) and results.csv (or .parquet), with cases.jsonl (in this
     process) or cases.zarr (dask) as the log of finished cases."""
-    from pitsim.simulate import LATE_RECONTACT
+    from pitsim.simulation import LATE_RECONTACT
     from pitsim.studies.grid import Axis, run_grid
 
     try:

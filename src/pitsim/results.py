@@ -629,7 +629,7 @@ def cases_dataset(summary: dict) -> xr.Dataset:
 # --- a single run ----------------------------------------------------------------------------
 
 def run_dataset(result, interval: float = 0.0) -> xr.Dataset:
-    """The Dataset of a single run (pitsim.simulate.Result.to_xarray)."""
+    """The Dataset of a single run (pitsim.simulation.Result.to_xarray)."""
     import xarray as xr
 
     columns = result.timeseries(interval)

@@ -39,7 +39,7 @@ from pitsim.app.views import (
 )
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
 from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR
-from pitsim.simulate import SimulationError, simulate
+from pitsim.simulation import SimulationError, simulate
 from pitsim.units import from_si
 
 log = logging.getLogger("pitsim.app")

@@ -12,7 +12,7 @@ LOCAL = ("127.0.0.1", "localhost", "::1")
 
 def warm_up() -> None:
     """Compile (or load from the cache) the core before the first page asks for a run."""
-    from pitsim.simulate import simulate
+    from pitsim.simulation import simulate
 
     simulate()
 

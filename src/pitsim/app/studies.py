@@ -143,7 +143,7 @@ def _grid(path: Path, store: Path) -> Study:
 
 
 def _montecarlo(path: Path, group, attrs) -> Study:
-    from pitsim.simulate import BatchResult
+    from pitsim.simulation import BatchResult
     from pitsim.studies.montecarlo import _input_factor
 
     spec = json.loads(attrs["spec"])

@@ -1,6 +1,6 @@
 """What the page shows of one run, as plain arrays and rows (no web framework here).
 
-Each function turns a ``pitsim.simulate.Result`` into the data of one view: the frames of the
+Each function turns a ``pitsim.simulation.Result`` into the data of one view: the frames of the
 top view (outlines, CG paths, contact marks), the time series, the metrics and the contacts of
 ``summary.json``. Units are converted for display here (deg, deg/s, kN); the run stays SI.
 """
@@ -33,7 +33,7 @@ SERIES = (
 class RunView:
     """One run, sampled for the page."""
 
-    result: object  # pitsim.simulate.Result
+    result: object  # pitsim.simulation.Result
     index: np.ndarray  # samples of the run shown as frames
 
     @classmethod

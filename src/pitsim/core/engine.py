@@ -169,7 +169,7 @@ class ManeuverParams(NamedTuple):
 
 
 class RunOutput(NamedTuple):
-    """Raw arrays of one run; pitsim.simulate gives them names and units."""
+    """Raw arrays of one run; pitsim.simulation gives them names and units."""
 
     status: int
     n_samples: int

@@ -29,7 +29,7 @@ from pitsim.config import Scenario  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import mark_contacts, save_figure  # noqa: E402
 from pitsim.results import cases_dataset  # noqa: E402
-from pitsim.simulate import (  # noqa: E402
+from pitsim.simulation import (  # noqa: E402
     Result,
     contact_counts,
     late_recontact_warning,

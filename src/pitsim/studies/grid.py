@@ -120,7 +120,7 @@ def _file_digest(path: str, mtime_ns: int, size: int) -> str:
 
 
 def _vehicle_record(name_or_path: str) -> str:
-    from pitsim.simulate import _cached_vehicle
+    from pitsim.simulation import _cached_vehicle
 
     vehicle = _cached_vehicle(name_or_path, "vehicle")
     return json.dumps(vehicle.model_dump(mode="json"), sort_keys=True)
@@ -161,7 +161,7 @@ GRID_BATCH = 32  # cases per batch call (and per log flush) when running in this
 def run_cases(scenarios: list[Scenario]) -> list[dict]:
     """Metrics of each case, or the reason it has none, on the batch path (all cores)."""
     from pitsim.core.batch import stack_rows
-    from pitsim.simulate import pack_scenario, simulate_rows
+    from pitsim.simulation import pack_scenario, simulate_rows
 
     records: list[dict | None] = [None] * len(scenarios)
     rows, where = [], []
@@ -275,7 +275,7 @@ def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk
     """Run the grid's cases through the dask case runner; finished records by case key."""
     import zarr
 
-    from pitsim.simulate import BatchResult
+    from pitsim.simulation import BatchResult
     from pitsim.studies.montecarlo import open_store, run_store
 
     files = {}

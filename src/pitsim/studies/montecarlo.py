@@ -259,7 +259,7 @@ def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
     import zarr
 
     from pitsim.core.batch import stack_rows
-    from pitsim.simulate import STATUS_BAD_INPUT, pack_scenario, simulate_rows
+    from pitsim.simulation import STATUS_BAD_INPUT, pack_scenario, simulate_rows
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
     group = zarr.open_group(store, mode="r+")
@@ -475,7 +475,7 @@ def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
 def _warm_up() -> None:
     """Compile (or load) the core once in this process, so workers find the cache."""
     from pitsim.core.batch import stack_rows
-    from pitsim.simulate import pack_scenario, simulate_rows
+    from pitsim.simulation import pack_scenario, simulate_rows
 
     simulate_rows(stack_rows([pack_scenario(Scenario(duration_after_contact=0.2))]))
 
@@ -526,7 +526,7 @@ def statistics(store: str | Path, j_threshold: float, include_invalid: bool = Fa
     for mask in validity[invalid]:
         for reason in invalid_reasons(int(mask)).split("; "):
             reasons[reason] = reasons.get(reason, 0) + 1
-    from pitsim.simulate import STATUS_TEXT
+    from pitsim.simulation import STATUS_TEXT
 
     failed_reasons: dict[str, int] = {}
     for code in status[status > 0]:
@@ -637,7 +637,7 @@ def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | 
     without a result are skipped."""
     import zarr
 
-    from pitsim.simulate import simulate
+    from pitsim.simulation import simulate
     from pitsim.tables import write_table
 
     group = zarr.open_group(str(store), mode="r")

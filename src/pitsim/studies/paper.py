@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
 from pitsim.plots import save_figure  # noqa: E402
-from pitsim.simulate import simulate  # noqa: E402
+from pitsim.simulation import simulate  # noqa: E402
 from pitsim.studies import prepare_folder  # noqa: E402
 from pitsim.studies.grid import Axis, run_grid  # noqa: E402
 from pitsim.tables import write_atomic, write_table  # noqa: E402

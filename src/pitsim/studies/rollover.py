@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 from pitsim.config import Scenario, load_vehicle  # noqa: E402
 from pitsim.plots import mark_contacts, save_figure  # noqa: E402
-from pitsim.simulate import contact_counts, late_recontact_warning, simulate  # noqa: E402
+from pitsim.simulation import contact_counts, late_recontact_warning, simulate  # noqa: E402
 from pitsim.studies import (  # noqa: E402
     count_invalid,
     prepare_folder,

@@ -34,7 +34,7 @@ from pitsim.core.measures import load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, index_j, metrics_of, validity_record, yaw_weight
-from pitsim.results import (  # noqa: F401 (the statuses: also pitsim.simulate's)
+from pitsim.results import (  # noqa: F401 (the statuses: also pitsim.simulation's)
     STATUS_BAD_INPUT,
     STATUS_CORE_ERROR,
     STATUS_TEXT,

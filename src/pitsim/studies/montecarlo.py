@@ -330,9 +330,12 @@ def local_cluster(workers: int = 2):
     # own logs are noise to a CLI user (a task's error comes back through its future); at
     # the CRITICAL level a shutdown does not print their tracebacks ("Failed to communicate
     # with scheduler during heartbeat").
+    # A Ctrl-C reaches the workers too (one terminal, one process group): they ignore it
+    # (pitsim.studies._local_worker) and this process closes the cluster.
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                         dashboard_address=None, silence_logs=logging.CRITICAL,
-                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
+                        preload=["pitsim.studies._local_worker"])
 
 
 CONNECT_TIMEOUT = 10.0  # [s] to reach a dask scheduler
@@ -366,8 +369,19 @@ def _connect(scheduler: str | None, workers: int):
 
     if scheduler is not None:
         return None, _remote_client(scheduler.strip())
-    cluster = local_cluster(workers)
-    return cluster, Client(cluster)
+    # A Ctrl-C in a terminal reaches the whole process group. SIGINT stays blocked while the
+    # worker processes are spawned: they inherit the blocked mask (and ignore SIGINT once
+    # started, pitsim.studies._local_worker), so none prints a KeyboardInterrupt traceback
+    # while importing; a Ctrl-C pressed meanwhile is delivered here when it is unblocked.
+    blocked = threading.current_thread() is threading.main_thread()
+    if blocked:
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        cluster = local_cluster(workers)
+        return cluster, Client(cluster)
+    finally:
+        if blocked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _remote_client(address: str):
@@ -419,7 +433,14 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
         return
     _warm_up()
     with _HeldInterrupt() as starting:
-        cluster, client = _connect(scheduler, workers)
+        try:
+            cluster, client = _connect(scheduler, workers)
+        except Exception:
+            if not starting.caught:
+                raise
+            # a Ctrl-C in a terminal also reaches a worker process that is still starting
+            # (before it ignores SIGINT): its nanny fails; the study ends as interrupted
+            cluster = client = None
     try:
         if starting.caught:
             raise KeyboardInterrupt
@@ -434,7 +455,8 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
         raise
     finally:
         with _HeldInterrupt() as stopping:
-            client.close()
+            if client is not None:
+                client.close()
             if cluster is not None:
                 cluster.close()
     if stopping.caught:

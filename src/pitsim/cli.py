@@ -389,7 +389,7 @@ def validate(
                       f"{r['published_dyaw_rate_deg_s']:.1f}",
                       f"{r['computed_dyaw_rate_deg_s']:.1f}",
                       f"{r['error_dyaw_rate_deg_s']:+.1f}")
-    console.print(table)
+    Console(width=max(console.width, 120)).print(table)  # the numbers, never truncated
     for group, stats in made["summary"]["groups"].items():
         console.print(
             f"{group} ({stats['cases']} cars): |delta-V| error median "

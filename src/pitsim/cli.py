@@ -140,6 +140,19 @@ def _core_is_cached() -> bool:
         return False
 
 
+def _small_study(run, *args, **kwargs) -> dict:
+    """Run one of the small studies (esc, rollover, drivetrain): bad input or an output that
+    cannot be written ends with one line; its warnings (late re-contacts) are printed."""
+    try:
+        made = run(*args, **kwargs)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _cannot_write(exc)
+    _print_warnings(made["warnings"])
+    return made
+
+
 def _print_warnings(warnings) -> None:
     """Warning lines (None entries skipped) on stderr, also with --quiet."""
     for warning in warnings:
@@ -608,14 +621,8 @@ def esc(
     esc_summary.json."""
     from pitsim.studies.esc import esc_study
 
-    try:
-        made = esc_study(out, animate=animate, pursuer=pursuer,
+    made = _small_study(esc_study, out, animate=animate, pursuer=pursuer,
                          table_format=table_format)
-    except ConfigError as exc:
-        _fail(str(exc))
-    except OSError as exc:
-        _cannot_write(exc)
-    _print_warnings(made["warnings"])
     if quiet:
         return
     table = Table(title="PIT against an ESC-equipped target (50 mph, skilled driver)")
@@ -644,13 +651,7 @@ def rollover(
     rollover_summary.json."""
     from pitsim.studies.rollover import rollover_study
 
-    try:
-        summary = rollover_study(out, table_format=table_format)
-    except ConfigError as exc:
-        _fail(str(exc))
-    except OSError as exc:
-        _cannot_write(exc)
-    _print_warnings(summary["warnings"])
+    summary = _small_study(rollover_study, out, table_format=table_format)
     if quiet:
         return
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
@@ -688,13 +689,7 @@ def drivetrain(
     drivetrain_summary.json."""
     from pitsim.studies.drivetrain import DRIVETRAINS, drivetrain_study
 
-    try:
-        summary = drivetrain_study(out, table_format=table_format)
-    except ConfigError as exc:
-        _fail(str(exc))
-    except OSError as exc:
-        _cannot_write(exc)
-    _print_warnings(summary["warnings"])
+    summary = _small_study(drivetrain_study, out, table_format=table_format)
     if quiet:
         return
     table = Table(title=escape("Target heading change after 5 s [deg] (spin-out beyond 90)"))

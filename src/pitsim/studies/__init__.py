@@ -2,46 +2,9 @@
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from pathlib import Path
 
-from pitsim.config import ConfigError
-
-LOCK_FILE = ".pitsim.lock"
-
-
-@contextmanager
-def study_lock(out: Path):
-    """Hold ``out``/.pitsim.lock (an OS file lock, released even when the process is killed)
-    while a study writes into ``out``: a second study into the same folder stops at once with
-    a clear error instead of mixing its cases into the first one's."""
-    from filelock import FileLock, Timeout
-
-    prepare_folder(out)
-    lock = FileLock(str(out / LOCK_FILE), timeout=0, thread_local=False)
-    try:
-        lock.acquire()
-    except Timeout:
-        raise ConfigError(f"--out {out}: another pitsim study is writing into this folder "
-                          f"(it holds {out / LOCK_FILE}): wait for it to end, or choose "
-                          "another --out") from None
-    except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot lock the folder ({exc.strerror})") from None
-    try:
-        yield
-    finally:
-        lock.release()
-
-
-def prepare_folder(out: Path) -> None:
-    """Make the output folder ``out``, or say in one line why it cannot be."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise ConfigError(f"--out {out}: a file of that name exists; an output folder is "
-                          "needed") from None
-    except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+from pitsim.storage import LOCK_FILE, prepare_folder, study_lock  # noqa: F401 (re-exported)
 
 
 def validity_columns(metrics) -> dict:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pitsim import storage
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
 from pitsim.core.measures import VALIDITY_REASONS
 from pitsim.metrics import Metrics
@@ -169,100 +170,101 @@ def spec_difference(old: dict, new: dict) -> str:
     return ", ".join(changed) or "its description"
 
 
-def open_store(path: Path, spec: dict, make_inputs, chunk: int, resume: bool,
+def open_store(path, spec: dict, make_inputs, chunk: int, resume: bool,
                fresh: bool = False):
     """Create a case store (Zarr), or reopen it for --resume (the same study only).
 
+    ``path``: a local folder or a `pitsim.storage.Location` (object storage too).
     make_inputs() -> (inputs {key: (n,) SI floats or choice indices}, choices {key: [str]})
-    is called only when the store is created. A store is created in a temporary folder and
-    renamed into place when complete, so one killed while being created is never found
-    half-made; ``fresh`` discards an existing store first (one made by another study, one
-    that is not a case store at all is never removed).
+    is called only when the store is created. A store is created so that one killed while
+    being created is never found half-made (`pitsim.storage.create`); ``fresh`` discards an
+    existing store first (one made by another study, one that is not a case store at all is
+    never removed).
     """
-    import shutil
-
     import zarr
 
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"{path} is a file, not a case store: remove it or choose another "
+    where = storage.location(path)
+    found = storage.kind(where)
+    if found == "file":
+        raise ConfigError(f"{where} is a file, not a case store: remove it or choose another "
                           "--out")
-    if path.is_dir() and not any(path.iterdir()):
-        path.rmdir()  # an empty folder holds nothing to resume: made anew below
-    is_zarr = (path / "zarr.json").is_file() or (path / ".zgroup").is_file()
-    if path.exists() and fresh and is_zarr:
-        shutil.rmtree(path)
-    if path.exists():
-        group = _case_store(path, is_zarr)
+    if found == "empty" or (found == "zarr" and storage.half_made(where)):
+        storage.remove(where)  # nothing to resume, or cut short while created: made anew
+        found = "missing"
+    if found == "zarr" and fresh:
+        storage.remove(where)
+        found = "missing"
+    if found != "missing":
+        group = _case_store(where, found == "zarr")
         if not resume:
-            raise ConfigError(f"{path} exists: add --resume to continue it, --fresh to start "
+            raise ConfigError(f"{where} exists: add --resume to continue it, --fresh to start "
                               "afresh, or choose another --out")
         elif (made := json.loads(group.attrs["spec"])) != spec:
-            raise ConfigError(f"{path} holds a different study ({spec_difference(made, spec)} "
+            raise ConfigError(f"{where} holds a different study ({spec_difference(made, spec)} "
                               "changed since it was made): --fresh starts it afresh, or "
                               "choose another --out")
         else:
             return group
-    path.parent.mkdir(parents=True, exist_ok=True)
     inputs, choices = make_inputs()
     n = len(next(iter(inputs.values())))
-    building = path.with_name(f".{path.name}.creating")
-    shutil.rmtree(building, ignore_errors=True)  # left by a study killed while creating
-    # Zarr format 2 with consolidated metadata and xarray's dimension names, so that
-    # xr.open_zarr(path) opens the store as it is (inputs as coordinates, units, long names)
-    group = zarr.open_group(str(building), mode="w", zarr_format=2)
-    group.attrs["spec"] = json.dumps(spec)
-    group.attrs["choices"] = json.dumps(choices)
-    group.attrs["keys"] = json.dumps(list(inputs))
-    group.attrs["validity_reasons"] = json.dumps(  # the text of each bit of "validity"
-        {str(bit): name for bit, name in VALIDITY_REASONS})
-    case = {"_ARRAY_DIMENSIONS": ["case"]}
-    for key, column in inputs.items():
-        group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"), chunks=(chunk,),
-                           attributes={**case, **input_attrs(key, choices)})
-    case["coordinates"] = " ".join(f"input_{key}" for key in inputs)
-    for name in METRICS:
-        group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8", fill_value=np.nan,
-                           attributes={**case, **metric_attrs(name)})
-    group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1,
-                       attributes={**case, "long_name": "core status (0 ok, -1 not run yet)"})
-    group.create_array("chunk_done", shape=(math.ceil(n / chunk),), chunks=(1,), dtype="bool",
-                       fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["chunk"]})
-    zarr.consolidate_metadata(str(building))
-    building.rename(path)
-    return zarr.open_group(str(path), mode="r+")
+
+    def build(store) -> None:
+        # Zarr format 2 with consolidated metadata and xarray's dimension names, so that
+        # xr.open_zarr(path) opens the store as it is (inputs as coordinates, units, names)
+        group = zarr.open_group(store, mode="w", zarr_format=2)
+        group.attrs["spec"] = json.dumps(spec)
+        group.attrs["choices"] = json.dumps(choices)
+        group.attrs["keys"] = json.dumps(list(inputs))
+        group.attrs["validity_reasons"] = json.dumps(  # the text of each bit of "validity"
+            {str(bit): name for bit, name in VALIDITY_REASONS})
+        case = {"_ARRAY_DIMENSIONS": ["case"]}
+        for key, column in inputs.items():
+            group.create_array(f"input_{key}", data=np.asarray(column, dtype="f8"),
+                               chunks=(chunk,), attributes={**case, **input_attrs(key, choices)})
+        case["coordinates"] = " ".join(f"input_{key}" for key in inputs)
+        for name in METRICS:
+            group.create_array(name, shape=(n,), chunks=(chunk,), dtype="f8",
+                               fill_value=np.nan, attributes={**case, **metric_attrs(name)})
+        group.create_array("status", shape=(n,), chunks=(chunk,), dtype="i8", fill_value=-1,
+                           attributes={**case,
+                                       "long_name": "core status (0 ok, -1 not run yet)"})
+        group.create_array("chunk_done", shape=(math.ceil(n / chunk),), chunks=(1,),
+                           dtype="bool", fill_value=False,
+                           attributes={"_ARRAY_DIMENSIONS": ["chunk"]})
+        zarr.consolidate_metadata(store)
+
+    storage.create(where, build)
+    return storage.open_group(where, mode="r+")
 
 
-def _case_store(path: Path, is_zarr: bool):
-    """The case store at ``path``, or a ConfigError saying why that folder is not one."""
-    import zarr
-
+def _case_store(where, is_zarr: bool):
+    """The case store at ``where``, or a ConfigError saying why that folder is not one."""
     if not is_zarr:
-        raise ConfigError(f"{path} is a folder but not a case store: remove it or choose "
+        raise ConfigError(f"{where} is a folder but not a case store: remove it or choose "
                           "another --out")
     try:
-        group = zarr.open_group(str(path), mode="r+")
+        group = storage.open_group(where, mode="r+")
         complete = all(name in group.attrs for name in ("spec", "keys", "choices")) and \
             all(name in group for name in ("status", "chunk_done", *METRICS))
     except Exception:  # zarr raises several kinds of errors for a folder that is no store
         complete = False
     if not complete:
-        raise ConfigError(f"{path} is not a complete case store of this pitsim version (made "
+        raise ConfigError(f"{where} is not a complete case store of this pitsim version (made "
                           "by an older one, or cut short while being created): --fresh "
                           "replaces it, or choose another --out")
     return group
 
 
-def run_chunk(store: str, index: int, chunk: int, base: dict) -> int:
-    """One dask task: run cases [index*chunk, ...) of a case store and write them; returns
-    the number of cases."""
+def run_chunk(store, index: int, chunk: int, base: dict) -> int:
+    """One dask task: run cases [index*chunk, ...) of a case store (a local path or a
+    `pitsim.storage.Location`) and write them; returns the number of cases."""
     import numba
-    import zarr
 
     from pitsim.core.batch import stack_rows
     from pitsim.simulation import STATUS_BAD_INPUT, pack_scenario, simulate_rows
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
-    group = zarr.open_group(store, mode="r+")
+    group = storage.open_group(store, mode="r+")
     keys = json.loads(group.attrs["keys"])
     choices = json.loads(group.attrs["choices"])
     n = group["status"].shape[0]
@@ -416,16 +418,18 @@ def _remote_client(address: str):
         "by default), not of its dashboard or another server?")
 
 
-def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
+def run_store(store, base: dict, chunk: int, scheduler: str | None = None,
               progress: bool = True, workers: int = 2) -> None:
     """Run every chunk of a case store not yet done, one dask task per chunk, on the
     scheduler at ``scheduler`` (tcp://HOST:PORT) or on a local cluster of ``workers``.
     A Ctrl-C at any moment ends with KeyboardInterrupt after a clean shutdown; the chunks
-    already written stay done."""
-    import zarr
+    already written stay done. ``store``: a local path or a `pitsim.storage.Location`, which
+    every worker opens itself (with the storage options it carries and the credentials in
+    the worker's environment)."""
     from dask.distributed import as_completed
 
-    group = zarr.open_group(str(store), mode="r")
+    store = storage.location(store)
+    group = storage.open_group(store, mode="r")
     done = group["chunk_done"][:]
     n = group["status"].shape[0]
     pending = [int(i) for i in np.flatnonzero(~done)]
@@ -444,7 +448,7 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
     try:
         if starting.caught:
             raise KeyboardInterrupt
-        futures = [client.submit(run_chunk, str(store), i, chunk, base, pure=False,
+        futures = [client.submit(run_chunk, store, i, chunk, base, pure=False,
                                  retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
                    for i in pending]
         with CasesProgress(n, int(done.sum()) * chunk, progress) as bar:
@@ -463,14 +467,15 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
         raise KeyboardInterrupt
 
 
-def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
+def run_montecarlo(samples: list[Sample], n: int, seed: int, out,
                    base: dict | None = None, chunk: int = 1000, scheduler: str | None = None,
                    resume: bool = False, progress: bool = True, workers: int = 2,
-                   fresh: bool = False) -> Path:
-    """Run (or resume) a Monte Carlo study; returns the store path. ``scheduler``: the
-    address of a running dask scheduler (tcp://HOST:PORT); None starts a local cluster of
-    ``workers`` processes. ``fresh`` discards an existing store in ``out`` first."""
-    from pitsim.studies import study_lock
+                   fresh: bool = False):
+    """Run (or resume) a Monte Carlo study; returns the store: a Path for a local ``out``,
+    a `pitsim.storage.Location` for one on object storage (``out`` a folder, an fsspec URL
+    or a Location). ``scheduler``: the address of a running dask scheduler
+    (tcp://HOST:PORT); None starts a local cluster of ``workers`` processes. ``fresh``
+    discards an existing store in ``out`` first."""
 
     if not 1 <= n <= MAX_CASES:
         raise ConfigError(f"--n {n}: must be between 1 and {MAX_CASES:,}")
@@ -481,17 +486,17 @@ def run_montecarlo(samples: list[Sample], n: int, seed: int, out: str | Path,
     for key in keys:
         if keys.count(key) > 1:
             raise ConfigError(f"--sample {key}: sampled twice; give each key one distribution")
-    out = Path(out)
+    out = storage.location(out)
     base = dict(base or {})
     if set(base) & set(keys):
         raise ConfigError(f"a key is both sampled and set: {sorted(set(base) & set(keys))}")
     load_scenario(None, base)  # a bad --set fails here, before anything runs
     store = out / STORE
-    with study_lock(out):
+    with storage.study_lock(out):
         open_store(store, _spec(samples, base, n, seed, chunk),
                    lambda: (draw_samples(samples, n, seed), {}), chunk, resume, fresh)
         run_store(store, base, chunk, scheduler, progress, workers)
-    return store
+    return store.path if store.is_local else store
 
 
 def _warm_up() -> None:
@@ -528,18 +533,16 @@ def counted_cases(group, include_invalid: bool = False) -> np.ndarray:
     return ok
 
 
-def statistics(store: str | Path, j_threshold: float, include_invalid: bool = False) -> dict:
+def statistics(store, j_threshold: float, include_invalid: bool = False) -> dict:
     """Distribution of every metric, the probability of spin-out, of two-wheel lift and of J
     above a threshold [m/s], with 95 % confidence intervals, over the finished cases whose
     physics is valid (all that succeeded with ``include_invalid``). Without any counted case
     the estimates are None (null in JSON)."""
-    import zarr
-
     from pitsim.metrics import invalid_reasons
 
     if not math.isfinite(j_threshold):
         raise ConfigError(f"--j-threshold {j_threshold}: must be a finite number of m/s")
-    group = zarr.open_group(str(store), mode="r")
+    group = storage.open_group(store, mode="r")
     status = group["status"][:]
     succeeded = status == 0
     validity = group["validity"][:]
@@ -587,7 +590,7 @@ def statistics(store: str | Path, j_threshold: float, include_invalid: bool = Fa
     return result
 
 
-def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, str] | None,
+def plot_montecarlo(store, out: str | Path, risk_keys: tuple[str, str] | None,
                     bins: int = 12, include_invalid: bool = False) -> list[Path]:
     """Histograms of the main metrics and a risk map (probability of spin-out) over two
     sampled inputs, of the counted cases (``counted_cases``); none when no case counts."""
@@ -595,9 +598,8 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import zarr
 
-    group = zarr.open_group(str(store), mode="r")
+    group = storage.open_group(store, mode="r")
     ok = counted_cases(group, include_invalid)
     out = Path(out)
     paths = []
@@ -652,17 +654,15 @@ def _unit_label(key: str) -> str:
     return "-" if unit.input == "dimensionless" else unit.input
 
 
-def write_case_timeseries(store: str | Path, base: dict, count: int, out: str | Path,
+def write_case_timeseries(store, base: dict, count: int, out: str | Path,
                           table_format: str = "csv") -> list[Path]:
     """Full time series of the first ``count`` cases of a case store, re-simulated one by one
     (the Monte Carlo itself keeps only metrics): ``out/timeseries/case_NNNNNN.csv``; cases
     without a result are skipped."""
-    import zarr
-
     from pitsim.simulation import simulate
     from pitsim.tables import write_table
 
-    group = zarr.open_group(str(store), mode="r")
+    group = storage.open_group(store, mode="r")
     keys = json.loads(group.attrs["keys"])
     choices = json.loads(group.attrs["choices"])
     folder = Path(out) / "timeseries"

@@ -51,6 +51,14 @@ def _table_format(value: str) -> str:
     return value
 
 
+StorageOption = Annotated[list[str] | None, typer.Option(
+    "--storage-option", metavar="KEY=VALUE",
+    help="an option of the object storage of an --out URL, e.g. endpoint_url=http://HOST:9000 "
+         "or anon=true (repeatable; a VALUE is read as JSON where it is JSON); credentials "
+         "otherwise come from the environment (AWS_ACCESS_KEY_ID, AWS_ENDPOINT_URL, ...)")]
+_OUT_URL = ("; or an fsspec URL on object storage: s3://BUCKET/PREFIX, gs://..., file://... "
+            "(pip install 'pitsim[s3]' for s3://)")
+
 FormatOption = Annotated[str, typer.Option(
     "--format", metavar="csv|parquet", callback=_table_format,
     help="format of the tables (parquet needs pyarrow: pip install 'pitsim[parquet]')")]
@@ -334,10 +342,12 @@ def _impact_table(path: Path, out: Path, as_json: bool) -> None:
         rows, errors = solve_case_table(path)
     except ConfigError as exc:
         _fail(str(exc))
+    from pitsim.storage import prepare_folder
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
+        prepare_folder(out)
+    except ConfigError as exc:
+        _fail(str(exc))
     write_table(rows, out / "results.csv")
     if as_json:
         print(_json_text(rows, indent=2))
@@ -379,12 +389,13 @@ def validate(
     and compare: results.csv, validation.csv and .md (published vs computed |delta-V|, its
     direction and the yaw-rate change, with errors), validation.png/svg and
     validation_summary.json (median and largest errors, IIHS tests and analyses apart)."""
+    from pitsim.storage import prepare_folder
     from pitsim.validation import run_validation
 
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        _fail(f"--out {out}: cannot create the folder ({exc.strerror})")
+        prepare_folder(out)
+    except ConfigError as exc:
+        _fail(str(exc))
     made = run_validation(out)
     if quiet:
         return
@@ -428,7 +439,8 @@ def study_grid(
         help="a varied scenario key (1 to 3 of them); a unit on the last value applies to "
              "all, e.g. steering_rate=100,180,260,340deg/s")],
     assignments: SetOption = None,
-    out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-study"),
+    out: Annotated[str, typer.Option("--out", help="study folder" + _OUT_URL)] = "pitsim-study",
+    storage_option: StorageOption = None,
     distributed: Annotated[bool, typer.Option(
         "--distributed", help="run on a local dask cluster of --workers processes")] = False,
     scheduler: Annotated[str | None, typer.Option(
@@ -442,14 +454,16 @@ def study_grid(
 ) -> None:
     """Run a grid of scenarios (resumable: a rerun into the same --out reuses finished cases).
     Writes results.zarr (xarray) and results.csv (or .parquet), with cases.jsonl (in this
-    process) or cases.zarr (dask) as the log of finished cases."""
+    process) or cases.zarr (dask; always on object storage) as the log of finished cases."""
+    from pitsim import storage
     from pitsim.simulation import LATE_RECONTACT
     from pitsim.studies.grid import Axis, run_grid
 
     try:
         axes = [Axis.parse(v) for v in vary]
         base = dict(parse_assignment(a) for a in assignments or [])
-        dataset = run_grid(axes, base, out, progress=not quiet, distributed=distributed,
+        where = storage.location(out, storage_option)
+        dataset = run_grid(axes, base, where, progress=not quiet, distributed=distributed,
                            scheduler=scheduler, workers=workers, chunk=chunk, fresh=fresh,
                            table_format=table_format)
     except ConfigError as exc:
@@ -482,7 +496,8 @@ def study_montecarlo(
     n: Annotated[int, typer.Option("--n", help="number of cases")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="random seed")] = 1,
     assignments: SetOption = None,
-    out: Annotated[Path, typer.Option("--out", help="study folder")] = Path("pitsim-mc"),
+    out: Annotated[str, typer.Option("--out", help="study folder" + _OUT_URL)] = "pitsim-mc",
+    storage_option: StorageOption = None,
     chunk: Annotated[int, typer.Option("--chunk", help="cases per task")] = 1000,
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="a running dask scheduler, tcp://HOST:PORT (default: a local "
@@ -508,7 +523,8 @@ def study_montecarlo(
 ) -> None:
     """A Monte Carlo study: metrics of every case in DIR/results.zarr (written as the cases
     finish) and results.csv (or .parquet), statistics.json with confidence intervals,
-    histograms and a risk map."""
+    histograms and a risk map. --out may be on object storage (an fsspec URL)."""
+    from pitsim import storage
     from pitsim.results import open_study
     from pitsim.studies.montecarlo import (
         Sample,
@@ -534,15 +550,18 @@ def study_montecarlo(
             raise ConfigError(f"--j-threshold {j_threshold}: must be a finite speed in m/s")
         if timeseries < 0:
             raise ConfigError(f"--timeseries {timeseries}: must be 0 or more cases")
-        store = run_montecarlo(samples, n, seed, out, base, chunk, scheduler, resume,
+        where = storage.location(out, storage_option)
+        store = run_montecarlo(samples, n, seed, where, base, chunk, scheduler, resume,
                                progress=not quiet, workers=workers, fresh=fresh)
-        # --resume of a finished store redoes these
+        # --resume of a finished store redoes these; on object storage they are written
+        # locally first and uploaded (storage.local_folder)
         stats = statistics(store, j_threshold, include_invalid)
-        _write_json(out / "statistics.json", stats)
-        write_table(open_study(out).to_xarray(), out / "results", table_format)
-        plotted = plot_montecarlo(store, out, chosen, include_invalid=include_invalid)
-        written = write_case_timeseries(store, base, timeseries, out,
-                                        table_format) if timeseries > 0 else []
+        with storage.local_folder(where) as folder:
+            _write_json(folder / "statistics.json", stats)
+            write_table(open_study(where).to_xarray(), folder / "results", table_format)
+            plotted = plot_montecarlo(store, folder, chosen, include_invalid=include_invalid)
+            written = write_case_timeseries(store, base, timeseries, folder,
+                                            table_format) if timeseries > 0 else []
     except ConfigError as exc:
         _fail(str(exc))
     except OSError as exc:

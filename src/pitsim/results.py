@@ -508,13 +508,13 @@ class StudyResult(_Labelled):
         ``units`` and ``long_name`` attributes).
     kind : str
         ``"grid"``, ``"montecarlo"`` or the name of a small study (``"rollover"``, ...).
-    path : pathlib.Path
-        The study folder.
+    path : pathlib.Path or str
+        The study folder (its URL, a str, for a study on object storage).
     """
 
     dataset: Any
     kind: str
-    path: Path
+    path: Path | str
 
     @property
     def _label(self) -> str:  # type: ignore[override]
@@ -541,7 +541,8 @@ def open_study(folder: str | Path) -> StudyResult:
     Parameters
     ----------
     folder : str or pathlib.Path
-        The ``--out`` folder of ``pitsim study grid``, ``pitsim study montecarlo`` (also
+        The ``--out`` folder (or fsspec URL: ``s3://bucket/prefix``, credentials from the
+        environment) of ``pitsim study grid``, ``pitsim study montecarlo`` (also
         when interrupted: unfinished cases have ``status`` -1), ``pitsim figures`` (its
         ``fig6`` ... ``fig8`` subfolders are grids), ``pitsim rollover``, ``pitsim
         drivetrain`` or ``pitsim esc``.
@@ -556,7 +557,20 @@ def open_study(folder: str | Path) -> StudyResult:
     ConfigError
         If the folder holds no study pitsim knows.
     """
-    folder = Path(folder)
+    from pitsim import storage
+
+    where = storage.location(folder)
+    if not where.is_local:  # a grid or Monte Carlo study on object storage (fsspec URL)
+        store = where / "results.zarr"
+        if storage.kind(store) != "zarr":
+            raise ConfigError(f"{where}: no study found (expected results.zarr)")
+        if "spec" in storage.open_group(store, mode="r").attrs:
+            return StudyResult(montecarlo_dataset(store), "montecarlo", where.url)
+        import xarray as xr
+
+        return StudyResult(annotate(xr.open_zarr(storage.zarr_store(store, read_only=True))
+                                    .load()), "grid", where.url)
+    folder = where.path
     store = folder / "results.zarr"
     if store.is_dir():
         import zarr
@@ -577,13 +591,15 @@ def open_study(folder: str | Path) -> StudyResult:
     raise ConfigError(f"{folder}: no study found (expected results.zarr or *_summary.json)")
 
 
-def montecarlo_dataset(store: str | Path) -> xr.Dataset:
-    """A Monte Carlo case store as a Dataset along ``case``: the sampled keys (SI) as
-    coordinates, every metric, ``status`` (-1: not run yet) and ``error``."""
+def montecarlo_dataset(store) -> xr.Dataset:
+    """A Monte Carlo case store (a local path or a `pitsim.storage.Location`) as a Dataset
+    along ``case``: the sampled keys (SI) as coordinates, every metric, ``status`` (-1: not
+    run yet) and ``error``."""
     import xarray as xr
-    import zarr
 
-    group = zarr.open_group(str(store), mode="r")
+    from pitsim import storage
+
+    group = storage.open_group(store, mode="r")
     keys = json.loads(group.attrs["keys"])
     choices = json.loads(group.attrs["choices"])
     status = group["status"][:]

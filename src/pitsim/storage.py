@@ -87,11 +87,11 @@ class Location:
     def __str__(self) -> str:
         return str(self.path) if self.is_local else self.url
 
-    def filesystem(self):
+    def filesystem(self, **extra):
         """The fsspec filesystem and the path within it."""
         import fsspec
 
-        options = dict(self.options)
+        options = {**dict(self.options), **extra}
         if self.protocol in ("s3", "s3a"):
             options.setdefault("config_kwargs", _S3_CONFIG)
         fs, path = fsspec.core.url_to_fs(self.url, **options)
@@ -112,7 +112,7 @@ def location(out: str | Path | Location, options: list[str] | dict | None = None
         raise ConfigError("--out: empty; give a folder or a URL such as s3://bucket/prefix")
     match = _URL.match(text)
     if match and match.group(1).lower() not in ("file", "local"):
-        text = text.rstrip("/")
+        text = f"{match.group(1)}://{match.group(2).rstrip('/')}"
     where = Location(text, tuple(sorted(pairs.items())))
     if where.is_local:
         if pairs:
@@ -140,11 +140,11 @@ def _parse_options(items: list[str]) -> dict:
 def _check_remote(where: Location) -> None:
     """Fail in one line if the object storage of ``where`` cannot be used."""
     protocol = where.protocol
-    if not where.path.as_posix().strip("/") or not _URL.match(where.url).group(2).strip("/"):
+    if not _URL.match(where.url).group(2).strip("/"):
         raise ConfigError(f"--out {where.url}: names no bucket; expected "
                           f"{protocol}://BUCKET/PREFIX")
     try:
-        fs, path = where.filesystem()
+        fs, path = where.filesystem(skip_instance_cache=True)  # the environment of now
     except ImportError as exc:
         package = _PACKAGES.get(protocol, exc.name or "its fsspec package")
         extra = _EXTRAS.get(package)
@@ -160,17 +160,24 @@ def _check_remote(where: Location) -> None:
         raise ConfigError(f"--storage-option: {protocol}:// does not take it ({exc})") from None
     bucket = path.split("/", 1)[0]
     try:
-        if not fs.exists(bucket):
-            raise ConfigError(f"--out {where.url}: the bucket {bucket!r} does not exist (or "
-                              "these credentials cannot see it): create it first")
-    except ConfigError:
-        raise
+        fs.ls(bucket, refresh=True)
+    except FileNotFoundError:
+        raise ConfigError(f"--out {where.url}: the bucket {bucket!r} does not exist: create it "
+                          "first") from None
+    except PermissionError as exc:
+        raise ConfigError(f"--out {where.url}: these credentials may not list the bucket "
+                          f"{bucket!r} ({_reason(exc)})") from None
+    except TypeError as exc:
+        raise ConfigError(f"--storage-option: {protocol}:// does not take it ({exc})") from None
     except Exception as exc:  # botocore, aiohttp, google-auth raise many kinds of errors
+        if "credentials" in type(exc).__name__.lower() or "credentials" in str(exc).lower():
+            raise ConfigError(f"--out {where.url}: no credentials for {protocol}:// "
+                              f"({_reason(exc)}); set them in the environment (for S3 "
+                              "AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY, or AWS_PROFILE) "
+                              "or with --storage-option key=... secret=...") from None
         raise ConfigError(f"--out {where.url}: the object storage cannot be reached "
                           f"({_reason(exc)}); check the endpoint (AWS_ENDPOINT_URL or "
-                          "--storage-option endpoint_url=...) and the credentials "
-                          "(AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY, or a profile)"
-                          ) from None
+                          "--storage-option endpoint_url=...)") from None
 
 
 def _reason(exc: BaseException) -> str:
@@ -294,7 +301,12 @@ def local_folder(where: Location) -> Iterator[Path]:
 
 
 def prepare_folder(out: Path) -> None:
-    """Make the output folder ``out``, or say in one line why it cannot be."""
+    """Make the output folder ``out``, or say in one line why it cannot be (a URL: only
+    the grid and Monte Carlo studies write to object storage)."""
+    if re.match(r"^[A-Za-z][A-Za-z0-9+.-]+:/", str(out)) and not str(out).startswith("file:"):
+        raise ConfigError(f"--out {out}: a URL; only pitsim study grid and pitsim study "
+                          "montecarlo write to object storage: this command writes a local "
+                          "folder (copy it afterwards, e.g. with 'aws s3 cp --recursive')")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except FileExistsError:

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from pitsim import storage
 from pitsim.config import (
     ConfigError,
     Scenario,
@@ -211,38 +212,38 @@ def run_grid(axes: list[Axis], base: dict | None = None, out: str | Path = "stud
     ``workers``) or a ``scheduler`` address they run as dask tasks of ``chunk`` cases into the
     case store ``cases.zarr``. Either way a rerun into the same folder reuses the finished
     cases of the same inputs (the content of every file included); ``fresh`` discards them
-    first. One study at a time writes into a folder (``study_lock``)."""
-    from pitsim.studies import study_lock
+    first. One study at a time writes into a folder (`pitsim.storage.study_lock`).
+
+    ``out``: a local folder, an fsspec URL (s3://bucket/prefix, ...) or a
+    `pitsim.storage.Location`. A grid on object storage always runs through its case store
+    (on a local cluster unless ``scheduler`` is given): there is no appendable log there."""
     from pitsim.studies.montecarlo import check_cluster_options
 
-    out = Path(out)
+    where = storage.location(out)
     base = dict(base or {})
+    if not where.is_local and not scheduler:
+        distributed = True
     if distributed or scheduler:
         check_cluster_options(workers, chunk, scheduler)
     cases = plan_grid(axes, base)
-    with study_lock(out):
+    with storage.study_lock(where):
         for name in ("results.zarr", "cases.zarr"):
-            if (out / name).exists() and not (out / name).is_dir():
-                raise ConfigError(f"{out / name} is a file, not a pitsim study's folder: "
+            if storage.kind(where / name) == "file":
+                raise ConfigError(f"{where / name} is a file, not a pitsim study's folder: "
                                   "remove it or choose another --out")
         if fresh:
-            _discard(out)
-        finished = _run_cases(axes, base, cases, out, progress, distributed, scheduler,
+            _discard(where)
+        finished = _run_cases(axes, base, cases, where, progress, distributed, scheduler,
                               workers, chunk)
         dataset = grid_dataset(axes, cases, finished, base)
-        write_results(dataset, out, table_format)
+        write_results(dataset, where, table_format)
     return dataset
 
 
-def _discard(out: Path) -> None:
-    """--fresh: remove the finished cases and results of an earlier grid in ``out``."""
-    import shutil
-
-    (out / CASES_FILE).unlink(missing_ok=True)
-    for name in ("cases.zarr", "results.zarr"):
-        shutil.rmtree(out / name, ignore_errors=True)
-    for name in ("results.csv", "results.parquet"):
-        (out / name).unlink(missing_ok=True)
+def _discard(where: storage.Location) -> None:
+    """--fresh: remove the finished cases and results of an earlier grid in ``where``."""
+    for name in (CASES_FILE, "cases.zarr", "results.zarr", "results.csv", "results.parquet"):
+        storage.remove(where / name)
 
 
 def _run_cases(axes, base, cases, out, progress, distributed, scheduler, workers, chunk):
@@ -250,6 +251,7 @@ def _run_cases(axes, base, cases, out, progress, distributed, scheduler, workers
     if distributed or scheduler:
         finished = _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk)
     else:
+        out = out.path
         finished = load_finished(out)
         keys = {_case_key(s) for _, s in cases}
         todo = [s for _, s in cases if _case_key(s) not in finished]
@@ -273,8 +275,6 @@ def _run_cases(axes, base, cases, out, progress, distributed, scheduler, workers
 
 def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk):
     """Run the grid's cases through the dask case runner; finished records by case key."""
-    import zarr
-
     from pitsim.simulation import BatchResult
     from pitsim.studies.montecarlo import open_store, run_store
 
@@ -300,7 +300,7 @@ def _run_distributed(axes, base, cases, out, progress, scheduler, workers, chunk
     store = out / "cases.zarr"
     open_store(store, spec, make_inputs, chunk, resume=True)
     run_store(store, base, chunk, scheduler, progress, workers)
-    group = zarr.open_group(str(store), mode="r")
+    group = storage.open_group(store, mode="r")
     batch = BatchResult(group["status"][:],
                         np.column_stack([group[name][:] for name in METRIC_NAMES]))
     finished = {}
@@ -366,19 +366,28 @@ def _si_unit(key: str) -> str:
     return unit.si
 
 
-def write_results(dataset, out: Path, table_format: str = "csv") -> None:
-    """results.zarr (the Dataset, atomically replaced) and results.csv or .parquet (a row a
-    case, SI, pitsim.tables)."""
+def write_results(dataset, out, table_format: str = "csv") -> None:
+    """results.zarr (the Dataset) and results.csv or .parquet (a row a case, SI,
+    pitsim.tables) in a local folder or a `pitsim.storage.Location`. Locally results.zarr is
+    replaced atomically (a rename); on object storage it is rewritten in place (the case
+    store cases.zarr stays the record: a rerun rewrites it)."""
     import shutil
 
     from pitsim.results import annotate
     from pitsim.tables import write_table
 
     dataset = annotate(dataset)
-    zarr_path = out / "results.zarr"
-    tmp = out / ".results.zarr.tmp"
-    shutil.rmtree(tmp, ignore_errors=True)
-    dataset.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
-    shutil.rmtree(zarr_path, ignore_errors=True)
-    tmp.rename(zarr_path)
-    write_table(dataset, out / "results", table_format)
+    where = storage.location(out)
+    if where.is_local:
+        out = where.path
+        zarr_path = out / "results.zarr"
+        tmp = out / ".results.zarr.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        dataset.to_zarr(tmp, mode="w", zarr_format=2, consolidated=True)
+        shutil.rmtree(zarr_path, ignore_errors=True)
+        tmp.rename(zarr_path)
+    else:
+        dataset.to_zarr(storage.zarr_store(where / "results.zarr"), mode="w", zarr_format=2,
+                        consolidated=True)
+    with storage.local_folder(where) as folder:
+        write_table(dataset, folder / "results", table_format)

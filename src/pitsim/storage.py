@@ -200,7 +200,7 @@ def kind(where: Location) -> str:
             return "empty"
         return "zarr" if ((path / "zarr.json").is_file() or (path / ".zgroup").is_file()) \
             else "folder"
-    fs, path = where.filesystem()
+    fs, path = _fresh(where)
     if fs.isfile(path):
         return "file"
     if not fs.isdir(path):
@@ -211,10 +211,18 @@ def kind(where: Location) -> str:
     return "zarr" if names & {"zarr.json", ".zgroup", CREATING} else "folder"
 
 
+def _fresh(where: Location):
+    """The filesystem of ``where`` with its listings cache dropped: other processes (the
+    workers, another study) change the bucket behind this one's back."""
+    fs, path = where.filesystem()
+    fs.invalidate_cache()
+    return fs, path
+
+
 def exists(where: Location) -> bool:
     if where.is_local:
         return where.path.exists()
-    fs, path = where.filesystem()
+    fs, path = _fresh(where)
     return fs.exists(path)
 
 
@@ -236,7 +244,7 @@ def half_made(where: Location) -> bool:
     """Whether a store on object storage was cut short while being created."""
     if where.is_local:
         return False
-    fs, path = where.filesystem()
+    fs, path = _fresh(where)
     return fs.exists(f"{path}/{CREATING}")
 
 

@@ -452,7 +452,8 @@ def run_store(store, base: dict, chunk: int, scheduler: str | None = None,
                                  retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
                    for i in pending]
         with CasesProgress(n, int(done.sum()) * chunk, progress) as bar:
-            for future in as_completed(futures):
+            # the client is not the default one (_remote_client): its loop is named
+            for future in as_completed(futures, loop=client.loop):
                 bar.advance(future.result())
     except KeyboardInterrupt:
         logging.getLogger("distributed").setLevel(logging.CRITICAL)  # a quiet shutdown

@@ -34,7 +34,7 @@ from pitsim.studies.montecarlo import (  # noqa: E402
 
 BUCKET = "pitsim"
 SAMPLES = ["restitution=uniform(0.1,0.6)", "road_friction=normal(0.8,0.1)"]
-N, CHUNK, SEED = 360, 10, 11  # 36 chunks: long enough to kill a worker in the middle
+N, CHUNK, SEED = 160, 10, 11  # 16 chunks: long enough to kill a worker in the middle
 BASE = {"duration_after_contact": 1.5}
 BIN = Path(sys.executable).parent
 

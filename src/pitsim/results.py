@@ -709,7 +709,8 @@ def input_attrs(key: str, choices: dict[str, list[str]]) -> dict[str, str]:
 # --- studies from Python ---------------------------------------------------------------------
 
 def grid(vary: dict[str, list], fixed: dict[str, Any] | None = None,
-         out: str | Path = "pitsim-study", progress: bool = False) -> StudyResult:
+         out: str | Path = "pitsim-study", progress: bool = False,
+         storage_options: dict[str, Any] | None = None) -> StudyResult:
     """Run (or resume) a grid study, as ``pitsim study grid`` does.
 
     Parameters
@@ -721,9 +722,13 @@ def grid(vary: dict[str, list], fixed: dict[str, Any] | None = None,
     fixed : dict, optional
         Other scenario keys, as ``--set`` gives them.
     out : str or pathlib.Path, optional
-        The study folder (a rerun reuses its finished cases).
+        The study folder (a rerun reuses its finished cases), or an fsspec URL on object
+        storage (``s3://bucket/prefix``; the cases then run on a local dask cluster).
     progress : bool, optional
         Show a progress bar.
+    storage_options : dict, optional
+        Options of the object storage of an ``out`` URL (``{"endpoint_url": ...}``), as
+        ``--storage-option`` gives them; credentials otherwise come from the environment.
 
     Returns
     -------
@@ -735,17 +740,20 @@ def grid(vary: dict[str, list], fixed: dict[str, Any] | None = None,
     ConfigError
         For an unknown key or a value out of range.
     """
+    from pitsim import storage
     from pitsim.studies.grid import Axis, run_grid
 
     axes = [Axis(key, tuple(values)) for key, values in vary.items()]
-    run_grid(axes, dict(fixed or {}), out, progress=progress)
-    return open_study(out)
+    where = storage.location(out, storage_options)
+    run_grid(axes, dict(fixed or {}), where, progress=progress)
+    return open_study(where)
 
 
 def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
                 fixed: dict[str, Any] | None = None, out: str | Path = "pitsim-mc",
                 workers: int = 2, chunk: int = 1000, resume: bool = False,
-                progress: bool = False) -> StudyResult:
+                progress: bool = False,
+                storage_options: dict[str, Any] | None = None) -> StudyResult:
     """Run (or resume) a Monte Carlo study on a local dask cluster.
 
     As ``pitsim study montecarlo`` does.
@@ -762,7 +770,7 @@ def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
     fixed : dict, optional
         Other scenario keys, as ``--set`` gives them.
     out : str or pathlib.Path, optional
-        The study folder.
+        The study folder, or an fsspec URL on object storage (``s3://bucket/prefix``).
     workers : int, optional
         Processes of the local cluster.
     chunk : int, optional
@@ -771,6 +779,9 @@ def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
         Continue an interrupted study in ``out``.
     progress : bool, optional
         Show a progress bar.
+    storage_options : dict, optional
+        Options of the object storage of an ``out`` URL (``{"endpoint_url": ...}``), as
+        ``--storage-option`` gives them; credentials otherwise come from the environment.
 
     Returns
     -------
@@ -787,9 +798,11 @@ def monte_carlo(sample: dict[str, str], n: int, seed: int = 1,
     The cluster's workers are new processes that import the calling script: in a script, call
     this under ``if __name__ == "__main__":`` (a notebook needs nothing).
     """
+    from pitsim import storage
     from pitsim.studies.montecarlo import Sample, run_montecarlo
 
     samples = [Sample.parse(f"{key}={spec}") for key, spec in sample.items()]
-    run_montecarlo(samples, n, seed, out, dict(fixed or {}), chunk=chunk, resume=resume,
+    where = storage.location(out, storage_options)
+    run_montecarlo(samples, n, seed, where, dict(fixed or {}), chunk=chunk, resume=resume,
                    progress=progress, workers=workers)
-    return open_study(out)
+    return open_study(where)

@@ -234,7 +234,7 @@ def remove(where: Location) -> None:
         else:
             where.path.unlink(missing_ok=True)
         return
-    fs, path = where.filesystem()
+    fs, path = _fresh(where)
     if fs.exists(path):
         fs.rm(path, recursive=True)
         fs.invalidate_cache()
@@ -282,7 +282,7 @@ def create(where: Location, build) -> None:
         build(str(building))
         building.rename(path)
         return
-    fs, path = where.filesystem()
+    fs, path = _fresh(where)
     if fs.exists(path):
         fs.rm(path, recursive=True)
     fs.pipe_file(f"{path}/{CREATING}", b"a pitsim case store being created\n")

@@ -245,8 +245,14 @@ def test_the_lock_object_refuses_a_second_writer_and_a_stale_one_is_taken_over(s
     with pytest.raises(ConfigError, match="another pitsim study"), storage.study_lock(where):
         pass
     monkeypatch.setattr(storage, "LOCK_STALE", -1.0)
+    monkeypatch.setattr(storage, "LOCK_REFRESH", 0.1)  # [s]
     with storage.study_lock(where):
-        assert json.loads(s3.cat_file(lock))["owner"] != "gone"
+        owner = json.loads(s3.cat_file(lock))["owner"]
+        assert owner != "gone"
+        # refreshed while held: a running study's lock never goes stale
+        wait_until(lambda: "refreshed" in json.loads(s3.cat_file(lock)), timeout=30,
+                   what="a refresh of the lock")
+        assert json.loads(s3.cat_file(lock))["owner"] == owner
     assert not s3.exists(lock)
 
 

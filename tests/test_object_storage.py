@@ -323,3 +323,16 @@ def test_a_missing_s3fs_is_named_with_its_install_command():
                           capture_output=True, text=True, timeout=120)
     assert made.returncode == 2 and "Traceback" not in made.stderr, made.stderr
     assert "needs the package s3fs" in made.stderr and "pitsim[s3]" in made.stderr
+
+
+def test_a_file_url_is_the_local_folder(tmp_path):
+    """file:///path keeps the local guarantees (an OS lock, cases.jsonl in this process)."""
+    from pitsim.studies.grid import Axis, run_grid
+
+    assert storage.location(f"file://{tmp_path}/g").is_local
+    dataset = run_grid([Axis.parse("speed=35,45mph")], {"duration_after_contact": 1.5},
+                       f"file://{tmp_path}/g", progress=False)
+    assert (tmp_path / "g" / "cases.jsonl").is_file()
+    assert (tmp_path / "g" / "results.zarr").is_dir()
+    single = simulate(Scenario(speed="35 mph", duration_after_contact=1.5)).metrics
+    assert float(dataset["peak_j_m_s"][0]) == single.peak_j_m_s

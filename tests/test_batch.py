@@ -24,3 +24,32 @@ def test_batch_equals_single_runs():
     assert batch.status[-1] != 0 and "never reached" in batch.error(len(scenarios) - 1)
     assert np.isnan(batch.summaries[-1]).all()
     assert math.isfinite(batch.metrics(0).peak_j_m_s)
+
+
+def test_row_layout_comes_from_the_declared_records():
+    """A packed row unpacks, in compiled code and in Python, into the very records of a
+    single run, field by field with the declared types (ints, bools), from the NamedTuples'
+    declarations alone: a field added to one of them needs no change in core/batch.py."""
+    import typing
+
+    from pitsim.core.batch import _PARTS, _START, FIXED_LENGTH, from_row, unpack_case
+    from pitsim.core.engine import AFTER_EVADE
+    from pitsim.simulation import MAX_CONTACTS, pack_scenario
+
+    scenario = Scenario(target_esc="on", target_driver="skilled", side="left",
+                        pursuer_after_contact="evade")
+    row = pack_scenario(scenario)
+    compiled = unpack_case(row)[:len(_PARTS)]
+    assert _START[-1] == FIXED_LENGTH == sum(len(kind._fields) for kind in _PARTS)
+    for kind, start, record in zip(_PARTS, _START[:-1], compiled, strict=True):
+        assert type(record) is kind
+        python = from_row(kind, row, start)
+        hints = typing.get_type_hints(kind)
+        for name in kind._fields:
+            value, expected = getattr(record, name), getattr(python, name)
+            assert type(value) is hints[name] and type(expected) is hints[name], name
+            assert value == expected or (math.isnan(value) and math.isnan(expected)), name
+    maneuver, _, _, _, _, esc, driver = compiled
+    assert maneuver.max_contacts == MAX_CONTACTS and maneuver.side == -1.0  # left: mirrored
+    assert maneuver.pursuer_action == AFTER_EVADE
+    assert esc.enabled is True and driver.active is True

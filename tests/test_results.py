@@ -14,7 +14,7 @@ import xarray as xr
 import pitsim
 from pitsim import Contact, Metrics, Scenario, open_study, simulate, simulate_batch
 from pitsim.core.engine import CONTACT_FIELDS
-from pitsim.core.measures import RunSummary
+from pitsim.core.measures import METRIC_FIELDS, RunSummary
 from pitsim.results import contact_unit, metric_names, unit_from_name
 from pitsim.studies import write_cases
 from pitsim.tables import write_table
@@ -28,8 +28,13 @@ def nominal():
 
 
 def test_metric_and_contact_names_come_from_their_declarations():
-    assert metric_names() == tuple(f.name for f in fields(Metrics))
-    assert len(metric_names()) == len(RunSummary._fields)  # the batch row layout
+    # one declaration (the core's METRIC_FIELDS): the core's summary, the batch columns,
+    # Metrics and its types all follow it
+    assert metric_names() == tuple(f.name for f in fields(Metrics)) == RunSummary._fields
+    assert {f.name: f.type for f in fields(Metrics)} == {f.name: f.kind for f in METRIC_FIELDS}
+    for field in METRIC_FIELDS:  # the declared unit is the one that ends the name
+        assert unit_from_name(field.name) == field.unit, field
+        assert field.long_name and field.kind in (float, int, bool)
     assert tuple(f.name for f in fields(Contact)) == CONTACT_FIELDS
     registry = pint.UnitRegistry()
     for name in metric_names():  # every unit named at the end of a metric is a real unit
@@ -54,7 +59,7 @@ def test_run_as_dataset_and_dataframe(nominal):
     assert ds.sizes["contact"] == m.n_impulses == len(nominal.contacts)
     assert ds["time"].attrs["units"] == "s"
     assert ds["target_yaw_rate_rad_s"].attrs["units"] == "rad/s"
-    assert ds["peak_j_m_s"].attrs == {"units": "m/s", "long_name": "peak J"}
+    assert ds["peak_j_m_s"].attrs == {"units": "m/s", "long_name": "peak J (Eq. 15)"}
     # the metrics are those of the series they sit beside (J of Eq. 15, the yaw rate)
     assert float(ds["peak_j_m_s"]) == pytest.approx(float(ds["J_m_s"].max()), rel=1e-12)
     assert float(ds["peak_yaw_rate_rad_s"]) == float(abs(ds["target_yaw_rate_rad_s"]).max())
@@ -199,16 +204,6 @@ def test_table_writer_conventions(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]  # no temporary file left
     with pytest.raises(pitsim.ConfigError, match="csv, parquet"):
         write_table(frame, tmp_path / "t", "xlsx")
-
-
-def test_metrics_name_the_core_summary_field_by_field():
-    """Metrics (pitsim.metrics) names the core's RunSummary in its field order: each name is
-    the core's, ended by its SI unit; the batch columns and Metrics.from_summary rely on it."""
-    from pitsim.results import unit_suffix
-
-    for core, named in zip(RunSummary._fields, metric_names(), strict=True):
-        suffix = unit_suffix(unit_from_name(named))
-        assert named in (core, f"{core}_{suffix}"), (core, named)
 
 
 def test_batch_coordinates_of_optional_and_structured_keys():

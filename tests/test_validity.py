@@ -210,4 +210,4 @@ def test_every_accepted_input_gives_valid_physics_or_says_why_nightly(scenario):
 def test_metrics_record_is_declared_once():
     """The validity is a field of the one metrics record, in the core's order."""
     assert [f for f in Metrics.__dataclass_fields__][-1] == "validity"
-    assert measures.RunSummary._fields[-1] == "validity"
+    assert measures.RunSummary._fields[-1] == measures.METRIC_FIELDS[-1].name == "validity"

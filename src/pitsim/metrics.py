@@ -7,14 +7,14 @@ run and a batch of a million give them identically; this module names them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, make_dataclass
 
 import numpy as np
 
 from pitsim.core.measures import (
+    METRIC_FIELDS,
     SPIN_OUT_HEADING,
     VALIDITY_REASONS,
-    RunSummary,
     run_summary,
     skid_spin_index,
 )
@@ -37,34 +37,20 @@ def index_j(vy: np.ndarray, yaw_rate: np.ndarray, weight: np.ndarray) -> np.ndar
                                       np.asarray(weight, dtype=float)))
 
 
-@dataclass(frozen=True)
-class Metrics:
-    """What one run shows about the PIT (SI units; the unit is in each name)."""
+# The fields of Metrics: the core's declaration of the metrics (METRIC_FIELDS: name, unit,
+# long name, type), in its order; Metrics adds what a person reads from them.
+_MetricFields = make_dataclass("_MetricFields", [(f.name, f.kind) for f in METRIC_FIELDS],
+                               frozen=True)
+_MetricFields.__module__ = __name__
 
-    yaw_rate_index_rad_s: float  # target Omega_1z straight out of the first collision solve
-    peak_yaw_rate_rad_s: float  # largest |target yaw rate| of the run
-    peak_yaw_rate_time_s: float
-    heading_change_rad: float  # target heading at the end minus at the start (signed)
-    max_heading_change_rad: float  # largest |heading change| during the run
-    peak_j_m_s: float  # largest J of the run (Eq. 15)
-    peak_j_time_s: float
-    first_contact_time_s: float
-    last_contact_end_s: float
-    n_episodes: int  # contacts separated by a true separation
-    n_impulses: int
-    max_overlap_m: float  # deepest interpenetration of the outlines
-    spin_out: bool  # |heading change| beyond 90 deg
-    peak_load_transfer: float  # largest |LTR| of the target: 1 = the wheels of one side lift
-    peak_load_transfer_time_s: float
-    wheel_lift: bool  # |LTR| reached 1: two-wheel lift, the onset of rollover
-    last_contact_time_s: float  # start of the last impulse (n_impulses counts them)
-    impact_kinetic_energy_J: float  # the pair's kinetic energy just before the first impact
-    impact_energy_gain_J: float  # largest rise of the pair's kinetic energy across the
-    # collision-model impact (negative: energy lost, as it must be)
-    min_normal_impulse_N_s: float  # smallest normal impulse of any contact (< 0: pulling)
-    max_roll_angle_rad: float  # largest |roll angle| of either car
-    energy_gain_after_impact_J: float  # largest rise of the pair's energy after the impact
-    validity: int  # 0: the physics is valid; else the bits of ``invalid_reasons``
+
+class Metrics(_MetricFields):
+    """What one run shows about the PIT (SI units; the unit is in each name).
+
+    The fields, their units, long names and types are declared once in the core
+    (``pitsim.core.measures.METRIC_FIELDS``), in the order of a batch's summary columns;
+    ``pitsim.results.metric_attrs`` gives each one's ``units`` and ``long_name``.
+    """
 
     @property
     def valid(self) -> bool:
@@ -90,26 +76,22 @@ class Metrics:
 
     @classmethod
     def from_summary(cls, summary: Sequence[float]) -> Metrics:
-        """Name a RunSummary of the core.
+        """Name a RunSummary of the core (or a batch's summary row).
 
         Parameters
         ----------
         summary : RunSummary or sequence of float
-            The core's summary of one run, or a batch row of its values in field order.
+            The core's summary of one run, or a batch row of its values in the order of
+            ``METRIC_FIELDS``.
 
         Returns
         -------
         Metrics
             Counts as int, flags as bool.
         """
-        values = {}
-        for f, v in zip(fields(cls), summary, strict=True):
-            values[f.name] = int(v) if f.type == "int" else bool(v) if f.type == "bool" \
-                else float(v)
+        values = {f.name: f.kind(v) if f.kind is not bool else bool(v != 0.0)
+                  for f, v in zip(METRIC_FIELDS, summary, strict=True)}
         return cls(**values)
-
-
-assert len(RunSummary._fields) == len(Metrics.__dataclass_fields__)
 
 
 def invalid_reasons(validity: int) -> str:

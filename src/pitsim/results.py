@@ -5,8 +5,9 @@ Each result converts to an `xarray.Dataset` (``to_xarray()``) and a
 notebooks. Nothing here lists a metric, a contact field or a scenario key by hand: the names,
 units and types come from the declarations, so that a field added there appears everywhere:
 
-- metrics: `pitsim.metrics.Metrics` (the SI unit is the end of each name, e.g.
-  ``peak_yaw_rate_rad_s``; the batch columns are its fields in order);
+- metrics: ``pitsim.core.measures.METRIC_FIELDS`` (name, SI unit, long name, type; the unit
+  is also the end of each name, e.g. ``peak_yaw_rate_rad_s``), which `pitsim.metrics.Metrics`
+  and the batch columns follow in order;
 - contacts: `pitsim.core.engine.ContactRow` (units from the field names:
   `contact_unit`);
 - inputs: `pitsim.config.Scenario` (each key's SI unit and description).
@@ -30,6 +31,7 @@ import numpy as np
 
 from pitsim.config import ConfigError, Scenario, Unit, _unit_of
 from pitsim.core import engine
+from pitsim.core.measures import METRIC_FIELDS, METRIC_NAMES
 from pitsim.metrics import Metrics
 
 if typing.TYPE_CHECKING:  # pragma: no cover
@@ -100,25 +102,29 @@ def long_name(name: str) -> str:
 # --- metrics ---------------------------------------------------------------------------------
 
 def metric_names() -> tuple[str, ...]:
-    """The metrics of every run, in the order of a batch row (the fields of Metrics).
+    """The metrics of every run, in the order of a batch row (``METRIC_FIELDS`` of the core).
 
     Returns
     -------
     tuple of str
         Metric names, each ending in its SI unit.
     """
-    return tuple(f.name for f in fields(Metrics))
+    return METRIC_NAMES
 
 
 @cache
 def metric_types() -> dict[str, type]:
     """The Python type of each metric as declared (float, int or bool)."""
-    return dict(typing.get_type_hints(Metrics))
+    return {f.name: f.kind for f in METRIC_FIELDS}
 
 
 def metric_attrs(name: str) -> dict[str, str]:
-    """The ``units`` and ``long_name`` attributes of a metric."""
-    return {"units": unit_from_name(name), "long_name": long_name(name)}
+    """The ``units`` and ``long_name`` attributes of a metric, as declared."""
+    field = _METRIC_FIELD[name]
+    return {"units": field.unit, "long_name": field.long_name}
+
+
+_METRIC_FIELD = {f.name: f for f in METRIC_FIELDS}
 
 
 # --- contacts --------------------------------------------------------------------------------
@@ -671,7 +677,7 @@ def run_html(result) -> str:
     """A run as an HTML table of its metrics, for notebooks."""
     rows = []
     for name, value in result.metrics.as_dict().items():
-        unit = unit_from_name(name) if name in metric_types() else ""
+        unit = metric_attrs(name)["units"] if name in metric_types() else ""
         shown = f"{value:.6g}" if isinstance(value, float) else str(value)
         rows.append(f"<tr><td><code>{escape(name)}</code></td><td>{escape(shown)}</td>"
                     f"<td>{escape('' if unit == DIMENSIONLESS else unit)}</td></tr>")

@@ -30,7 +30,7 @@ from pitsim.core.impact import (
     SATURATED,
     compliant_damping_ratio,
 )
-from pitsim.core.measures import load_transfer_series
+from pitsim.core.measures import METRIC_NAMES, load_transfer_series
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import NO_DRIVER, NO_ESC, ImpactCoefficients, ModelOptions
 from pitsim.metrics import Metrics, index_j, metrics_of, validity_record, yaw_weight
@@ -492,7 +492,7 @@ def simulate_rows(rows: np.ndarray) -> BatchResult:
     except Exception:  # one case broke the core down, and with it the parallel batch:
         # run the cases one by one, so that the others keep their results
         status = np.full(len(rows), STATUS_CORE_ERROR, dtype=np.int64)
-        summaries = np.full((len(rows), len(fields(Metrics))), np.nan)
+        summaries = np.full((len(rows), len(METRIC_NAMES)), np.nan)
         for i in range(len(rows)):
             try:
                 one_status, one_summary = run_batch(rows[i:i + 1])

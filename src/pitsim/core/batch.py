@@ -5,13 +5,16 @@ A row is the fixed part (the NamedTuples of _PARTS in order), then the number of
 each input-table channel (N_CHANNELS), then each channel's times and values; rows of one batch
 are padded with NaN to the longest (stack_rows)."""
 
+import typing
+
 import numpy as np
 from numba import njit, prange
+from numba.extending import overload
 
 from pitsim.core._jit import JIT_OPTIONS
 from pitsim.core.control import N_CHANNELS, InputTables
 from pitsim.core.engine import ManeuverParams, run_maneuver
-from pitsim.core.measures import RunSummary, load_transfer_series, run_summary
+from pitsim.core.measures import METRIC_NAMES, load_transfer_series, run_summary
 from pitsim.core.types import (
     DriverParams,
     EscParams,
@@ -23,7 +26,7 @@ from pitsim.core.types import (
 _PARTS = (ManeuverParams, ImpactCoefficients, VehicleParams, VehicleParams, ModelOptions,
           EscParams, DriverParams)
 FIXED_LENGTH = sum(len(p._fields) for p in _PARTS)
-N_SUMMARY = len(RunSummary._fields)
+N_SUMMARY = len(METRIC_NAMES)  # the columns of a batch's summaries: the metrics in order
 
 
 def pack_case(maneuver, coefficients, target, pursuer, options, esc, driver,
@@ -48,35 +51,44 @@ def stack_rows(rows) -> np.ndarray:
     return out
 
 
-@njit(**JIT_OPTIONS)
-def _vehicle(r, o):
-    return VehicleParams(r[o], r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5], r[o + 6],
-                         r[o + 7], r[o + 8], r[o + 9], r[o + 10], r[o + 11], r[o + 12],
-                         r[o + 13], r[o + 14], r[o + 15], r[o + 16], r[o + 17], r[o + 18],
-                         r[o + 19], r[o + 20], r[o + 21], r[o + 22])
+def from_row(kind, row, start):
+    """The NamedTuple ``kind`` from ``row[start:]``, each field converted to its declared type
+    (float, int or bool): the inverse of packing it as floats (pack_case)."""
+    convert = {bool: lambda v: bool(v != 0.0), int: int, float: float}
+    hints = typing.get_type_hints(kind)
+    return kind(*(convert[hints[name]](row[start + i]) for i, name in enumerate(kind._fields)))
+
+
+# compiled into each caller and cached with it (a function made by exec has no file to cache in)
+@overload(from_row, jit_options={k: v for k, v in JIT_OPTIONS.items() if k != "cache"})
+def _from_row(kind, row, start):
+    """from_row in compiled code: the constructor call written out from the NamedTuple's
+    declaration (its fields and their types), compiled into the caller."""
+    cls = kind.instance_class
+    hints = typing.get_type_hints(cls)
+    convert = {float: "row[start + {}]", int: "int(row[start + {}])",
+               bool: "row[start + {}] != 0.0"}
+    arguments = ", ".join(convert[hints[name]].format(i) for i, name in enumerate(cls._fields))
+    scope = {"cls": cls}
+    exec(f"def impl(kind, row, start):\n    return cls({arguments})\n", scope)
+    return scope["impl"]
+
+
+# where each part of _PARTS starts in a row
+_START = tuple(int(o) for o in np.cumsum([0] + [len(p._fields) for p in _PARTS]))
 
 
 @njit(**JIT_OPTIONS)
 def unpack_case(r):
     """The core inputs of a packed row, with the types of a single run."""
-    maneuver = ManeuverParams(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], int(r[8]), r[9],
-                              r[10], r[11], r[12], int(r[13]), r[14], r[15], r[16], r[17],
-                              r[18], r[19], r[20], r[21], r[22])
-    o = 23
-    coefficients = ImpactCoefficients(r[o], r[o + 1], r[o + 2])
-    o += 3
-    target = _vehicle(r, o)
-    o += 23
-    pursuer = _vehicle(r, o)
-    o += 23
-    options = ModelOptions(r[o], int(r[o + 1]), int(r[o + 2]), int(r[o + 3]))
-    o += 4
-    esc = EscParams(r[o] != 0.0, r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5], r[o + 6],
-                    r[o + 7], r[o + 8])
-    o += 9
-    driver = DriverParams(r[o] != 0.0, r[o + 1], r[o + 2], r[o + 3], r[o + 4], r[o + 5],
-                          r[o + 6], r[o + 7])
-    o += 8
+    maneuver = from_row(ManeuverParams, r, _START[0])
+    coefficients = from_row(ImpactCoefficients, r, _START[1])
+    target = from_row(VehicleParams, r, _START[2])
+    pursuer = from_row(VehicleParams, r, _START[3])
+    options = from_row(ModelOptions, r, _START[4])
+    esc = from_row(EscParams, r, _START[5])
+    driver = from_row(DriverParams, r, _START[6])
+    o = FIXED_LENGTH
     count = np.zeros(N_CHANNELS, dtype=np.int64)
     for c in range(N_CHANNELS):
         count[c] = int(r[o + c])
@@ -96,7 +108,7 @@ def unpack_case(r):
 @njit(parallel=True, **JIT_OPTIONS)
 def run_batch(rows):
     """Run every packed case; returns (status (n,), summaries (n, N_SUMMARY)), a summary row
-    being a RunSummary (NaN where the status is not OK)."""
+    being a RunSummary, columns in METRIC_NAMES order (NaN where the status is not OK)."""
     n = rows.shape[0]
     status = np.zeros(n, dtype=np.int64)
     summaries = np.full((n, N_SUMMARY), np.nan)

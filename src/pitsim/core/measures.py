@@ -25,7 +25,7 @@ SPIN_OUT_HEADING = np.pi / 2  # [rad], heading change beyond which the target ha
 WHEEL_LIFT_LTR = 1.0  # |LTR| at which the wheels of one side carry no load
 
 # --- validity of a run's physics (docs/design.md, "What valid means") ---------------------
-# Each reason is one bit of RunSummary.validity; 0 = valid. The thresholds and why:
+# Each reason is one bit of the metric "validity"; 0 = valid. The thresholds and why:
 ENERGY_TOLERANCE_FRACTION = 1e-3  # of the pair's kinetic energy before the impact [-] ...
 ENERGY_TOLERANCE_ABS = 1.0  # ... plus this [J]: far above round-off, far below any real gain
 PULL_TOLERANCE = 1e-3  # [N s] a normal impulse below -this pulls the cars together
@@ -69,34 +69,54 @@ def skid_spin_index(vy, yaw_rate, weight):
     return np.abs(vy) + np.abs(weight * yaw_rate)
 
 
-class RunSummary(NamedTuple):
-    """The metrics of one run (SI); pitsim.metrics.Metrics names them for people."""
+class MetricField(NamedTuple):
+    """One metric of a run: its name (ended by its SI unit), unit, long name and type."""
 
-    yaw_rate_index: float  # target Omega_1z out of the first collision solve [rad/s]
-    peak_yaw_rate: float  # [rad/s]
-    peak_yaw_rate_time: float  # [s]
-    heading_change: float  # end minus start [rad]
-    max_heading_change: float  # [rad]
-    peak_j: float  # [m/s]
-    peak_j_time: float  # [s]
-    first_contact_time: float  # [s]
-    last_contact_end: float  # [s]
-    n_episodes: float
-    n_impulses: float
-    max_overlap: float  # [m]
-    spin_out: float  # 1.0 or 0.0
-    peak_load_transfer: float  # largest |LTR| of the target [-]
-    peak_load_transfer_time: float  # [s]
-    wheel_lift: float  # 1.0 when |LTR| reached 1 (two-wheel lift), else 0.0
-    last_contact_time: float  # start of the last impulse [s]
-    impact_kinetic_energy: float  # the pair's kinetic energy just before the first impact [J]
-    impact_energy_gain: float  # largest rise of the pair's kinetic energy across a
-    # collision-model impact [J] (< 0: energy lost, as it must be)
-    min_normal_impulse: float  # smallest normal impulse Pn of any contact [N s]
-    max_roll_angle: float  # largest |roll angle| of either car [rad]
-    energy_gain_after_impact: float  # largest rise of the pair's mechanical energy above its
-    # value at the end of the first impact [J]
-    validity: float  # bitmask of the INVALID_* reasons; 0 = the physics is valid
+    name: str
+    unit: str  # SI, as in the CF ``units`` attribute; "1" for a pure number
+    long_name: str
+    kind: type  # float, int (a count) or bool (a flag); the core holds every one as a float
+
+
+# The metrics of one run, declared once, in the order of a summary. RunSummary below, the
+# batch's summary columns (core/batch.py), pitsim.metrics.Metrics, and the names, units and
+# long names of every result, store and table (pitsim.results) come from this tuple.
+METRIC_FIELDS = (
+    MetricField("yaw_rate_index_rad_s", "rad/s",
+                "yaw-rate index (target yaw rate out of the first collision solve)", float),
+    MetricField("peak_yaw_rate_rad_s", "rad/s", "peak |yaw rate| of the target", float),
+    MetricField("peak_yaw_rate_time_s", "s", "time of the peak yaw rate", float),
+    MetricField("heading_change_rad", "rad", "heading change of the target, end minus start",
+                float),
+    MetricField("max_heading_change_rad", "rad", "largest |heading change| of the target",
+                float),
+    MetricField("peak_j_m_s", "m/s", "peak J (Eq. 15)", float),
+    MetricField("peak_j_time_s", "s", "time of the peak J", float),
+    MetricField("first_contact_time_s", "s", "time of the first contact", float),
+    MetricField("last_contact_end_s", "s", "end of the last contact", float),
+    MetricField("n_episodes", "1", "contact episodes (separated by a true separation)", int),
+    MetricField("n_impulses", "1", "impulses (contacts)", int),
+    MetricField("max_overlap_m", "m", "deepest interpenetration of the outlines", float),
+    MetricField("spin_out", "1", "spin-out (|heading change| beyond 90 deg)", bool),
+    MetricField("peak_load_transfer", "1", "peak |load transfer ratio| of the target", float),
+    MetricField("peak_load_transfer_time_s", "s", "time of the peak load transfer", float),
+    MetricField("wheel_lift", "1", "two-wheel lift (|load transfer ratio| reached 1)", bool),
+    MetricField("last_contact_time_s", "s", "start of the last impulse", float),
+    MetricField("impact_kinetic_energy_J", "J",
+                "kinetic energy of the pair just before the first impact", float),
+    MetricField("impact_energy_gain_J", "J",
+                "largest rise of the pair's kinetic energy across a collision-model impact "
+                "(< 0: energy lost, as it must be)", float),
+    MetricField("min_normal_impulse_N_s", "N s",
+                "smallest normal impulse of any contact (< 0: pulling)", float),
+    MetricField("max_roll_angle_rad", "rad", "largest |roll angle| of either car", float),
+    MetricField("energy_gain_after_impact_J", "J",
+                "largest rise of the pair's mechanical energy after the first impact", float),
+    MetricField("validity", "1", "validity bitmask (0: the physics is valid)", int),
+)
+METRIC_NAMES = tuple(f.name for f in METRIC_FIELDS)
+# The metrics of one run as the compiled core returns them (SI floats, METRIC_FIELDS order)
+RunSummary = NamedTuple("RunSummary", [(name, float) for name in METRIC_NAMES])
 
 
 @jit

@@ -15,7 +15,7 @@ import itertools
 import json
 import re
 import sys
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -30,11 +30,11 @@ from pitsim.config import (
     load_scenario,
     parse_assignment,
 )
-from pitsim.metrics import Metrics, invalid_reasons
+from pitsim.core.measures import METRIC_NAMES
+from pitsim.metrics import invalid_reasons
 from pitsim.progress import CasesProgress
 
 CASES_FILE = "cases.jsonl"
-METRIC_NAMES = tuple(f.name for f in fields(Metrics))
 MAX_DIMENSIONS = 3
 
 _UNIT_SUFFIX = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z].*)$")

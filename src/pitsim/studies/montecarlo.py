@@ -27,13 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
-from pitsim.core.measures import VALIDITY_REASONS
-from pitsim.metrics import Metrics
+from pitsim.core.measures import METRIC_NAMES, VALIDITY_REASONS
 from pitsim.progress import CasesProgress
 from pitsim.results import input_attrs, metric_attrs
 from pitsim.units import from_si, to_si
 
-METRICS = tuple(Metrics.__dataclass_fields__)
+METRICS = METRIC_NAMES  # one array per metric in a case store
 STORE = "results.zarr"
 _DISTRIBUTION = re.compile(r"^\s*(\w+)\s*\(([^)]*)\)\s*$")
 _PARAMETERS = {"uniform": 2, "normal": 2, "lognormal": 2, "triangular": 3}

@@ -82,8 +82,8 @@ def test_drivetrain_command_writes_the_study_and_its_data(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
     cases = json.loads((tmp_path / "drivetrain_summary.json").read_text())["cases"]
     assert len(cases) == 2 * 4 * 3
-    turn = {(c["severity"], c["throttle_m_s2"], c["drivetrain"]): abs(c["heading_change_end_deg"])
-            for c in cases}
+    turn = {(c["severity"], c["throttle_m_s2"], c["drivetrain"]):  # [deg], SI in the file
+            abs(math.degrees(c["heading_change_rad"])) for c in cases}
     for severity in ("mild", "severe"):
         assert turn[(severity, 0.0, "fwd")] == turn[(severity, 0.0, "rwd")]  # coasting
         for throttle in (2.0, 3.0):

@@ -136,7 +136,7 @@ def test_esc_study_reproduces_the_papers_outcomes(tmp_path):
     s = json.loads((tmp_path / "esc_summary.json").read_text())
     assert set(s) == {"mild_esc_on", "mild_esc_off", "severe_esc_on", "severe_esc_off"}
     assert not s["mild_esc_on"]["spin_out"]
-    assert abs(s["mild_esc_on"]["heading_change_end_deg"]) < 10
+    assert abs(s["mild_esc_on"]["heading_change_rad"]) < math.radians(10)  # SI in the file
     assert s["mild_esc_off"]["spin_out"]
     assert not s["severe_esc_on"]["spin_out"] and s["severe_esc_off"]["spin_out"]
     for case in s.values():  # every contact reported, none late
@@ -150,8 +150,8 @@ def test_esc_study_reproduces_the_papers_outcomes(tmp_path):
     assert not v1["mild_esc_on"]["spin_out"]
     assert len(first["warnings"]) == 3  # re-contacts more than 1 s after the hit
     assert v1["severe_esc_on"]["n_contacts"] == 4
-    assert s["mild_esc_on"]["peak_brake_pressure_bar"] > 10
-    assert s["mild_esc_off"]["peak_brake_pressure_bar"] == 0
+    assert s["mild_esc_on"]["peak_brake_pressure_Pa"] > 10e5  # 10 bar
+    assert s["mild_esc_off"]["peak_brake_pressure_Pa"] == 0
     # the ESC begins with the left side, as the paper's Fig. 11 shows
     mild_on = made["results"][("mild", "on")]
     first = np.argmax(mild_on.brake_pressure.max(axis=1) > 1e5)

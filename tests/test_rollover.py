@@ -13,7 +13,7 @@ from pitsim.config import load_vehicle
 from pitsim.core.engine import run_open_loop
 from pitsim.core.types import GRAVITY, NO_BRAKING, NO_ESC, ModelOptions, VehicleState
 from pitsim.core.vehicle import load_transfer_ratio, tire_forces
-from pitsim.studies.rollover import rollover_study, static_stability_factor
+from pitsim.studies.rollover import MPH, rollover_study, static_stability_factor
 
 SPEED = 20.0  # [m/s]
 
@@ -90,8 +90,8 @@ def test_rollover_study_shows_the_high_cg_trend(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
     assert json.loads((tmp_path / "rollover_summary.json").read_text()) == \
         json.loads(json.dumps(summary))
-    peak = {(c["target_vehicle"], c["road_friction"], c["speed_mph"]): c["peak_load_transfer"]
-            for c in summary["cases"]}
+    peak = {(c["target_vehicle"], c["road_friction"], round(c["speed_m_s"] / MPH)):
+            c["peak_load_transfer"] for c in summary["cases"]}  # speeds in m/s (SI) in the file
     lift = {key: c["wheel_lift"] for key, c in
             zip(peak, summary["cases"], strict=True)}
     for mu in (0.8, 1.0):

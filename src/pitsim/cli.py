@@ -631,8 +631,9 @@ def esc(
         table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
-                      f"{case['heading_change_end_deg']:.0f}",
-                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}",
+                      f"{math.degrees(case['heading_change_rad']):.0f}",
+                      f"{math.degrees(case['peak_yaw_rate_rad_s']):.0f}",
+                      f"{math.degrees(case['peak_sideslip_rad']):.0f}",
                       str(case["n_contacts"]), f"{case['last_contact_time_s']:.2f}",
                       "valid" if case["valid"] else f"INVALID: {case['invalid_reasons']}")
     console.print(table)
@@ -657,16 +658,18 @@ def rollover(
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
     table.add_column("target (SSF)")
     table.add_column("road adhesion")
-    speeds = sorted({c["speed_mph"] for c in summary["cases"]})
-    for mph in speeds:
-        table.add_column(f"{mph} mph", justify="right")
+    from pitsim.units import from_si
+
+    speeds = sorted({c["speed_m_s"] for c in summary["cases"]})  # SI in the summary
+    for speed in speeds:
+        table.add_column(f"{from_si(speed, 'mph', 'm/s'):.0f} mph", justify="right")
     ssf = summary["static_stability_factor"]
     for vehicle in ssf:
         for mu in sorted({c["road_friction"] for c in summary["cases"]}):
             cells = []
-            for mph in speeds:
+            for speed in speeds:
                 case = next(c for c in summary["cases"] if c["target_vehicle"] == vehicle
-                            and c["road_friction"] == mu and c["speed_mph"] == mph)
+                            and c["road_friction"] == mu and c["speed_m_s"] == speed)
                 cells.append(f"{case['peak_load_transfer']:.2f}"
                              + (" LIFT" if case["wheel_lift"] else ""))
             table.add_row(f"{vehicle} ({ssf[vehicle]:.2f})", f"{mu:g}", *cells)
@@ -700,7 +703,7 @@ def drivetrain(
     rows: dict = {}
     for case in summary["cases"]:
         rows.setdefault((case["severity"], case["throttle_m_s2"]), {})[case["drivetrain"]] = \
-            case["heading_change_end_deg"]
+            math.degrees(case["heading_change_rad"])
     for (severity, throttle), values in rows.items():
         table.add_row(severity, f"{throttle:g}", *(f"{values[d]:.0f}" for d in DRIVETRAINS))
     console.print(table)

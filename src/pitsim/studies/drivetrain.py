@@ -60,8 +60,8 @@ def drivetrain_study(out: str | Path, throttles=THROTTLES, table_format: str = "
                 m = result.metrics
                 cases.append({"severity": severity, "throttle_m_s2": throttle,
                               "drivetrain": drivetrain,
-                              "heading_change_end_deg": math.degrees(m.heading_change_rad),
-                              "peak_yaw_rate_deg_s": math.degrees(m.peak_yaw_rate_rad_s),
+                              "heading_change_rad": m.heading_change_rad,
+                              "peak_yaw_rate_rad_s": m.peak_yaw_rate_rad_s,
                               "peak_j_m_s": m.peak_j_m_s, "spin_out": m.spin_out,
                               "final_speed_m_s": float(np.hypot(result.target.vx[-1],
                                                                 result.target.vy[-1])),
@@ -93,7 +93,7 @@ def _plot_outcomes(cases: list[dict], out: Path) -> None:
             rows = [c for c in cases if c["severity"] == severity
                     and c["drivetrain"] == drivetrain]
             ax.plot([c["throttle_m_s2"] for c in rows],
-                    [abs(c["heading_change_end_deg"]) for c in rows], marker="o",
+                    [abs(math.degrees(c["heading_change_rad"])) for c in rows], marker="o",
                     color=COLORS[drivetrain], label=drivetrain.upper())
         ax.axhline(90, color="k", lw=1.0)
         ax.text(0.0, 93, " spin-out (90 deg)", fontsize=9, va="bottom")

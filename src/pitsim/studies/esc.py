@@ -74,13 +74,13 @@ def case_summary(result: Result) -> dict:
     s = result.scenario
     return {
         "spin_out": m.spin_out,
-        "heading_change_end_deg": math.degrees(m.heading_change_rad),
-        "max_heading_change_deg": math.degrees(m.max_heading_change_rad),
-        "peak_yaw_rate_deg_s": math.degrees(m.peak_yaw_rate_rad_s),
-        "peak_sideslip_deg": math.degrees(float(np.max(np.abs(sideslip(result))))),
-        "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
+        "heading_change_rad": m.heading_change_rad,
+        "max_heading_change_rad": m.max_heading_change_rad,
+        "peak_yaw_rate_rad_s": m.peak_yaw_rate_rad_s,
+        "peak_sideslip_rad": float(np.max(np.abs(sideslip(result)))),
+        "yaw_rate_index_rad_s": m.yaw_rate_index_rad_s,
         "first_contact_time_s": m.first_contact_time_s,
-        "peak_brake_pressure_bar": float(result.brake_pressure.max() / 1e5),
+        "peak_brake_pressure_Pa": float(result.brake_pressure.max()),
         **contact_counts(result),
         "late_recontact_warning": late_recontact_warning(result.contacts) or "",
         "contacts": [{"time_s": c.time, "model": c.model, "episode": c.episode,
@@ -90,7 +90,7 @@ def case_summary(result: Result) -> dict:
         "impact": {
             "speed_m_s": s.speed,
             "lateral_clearance_m": s.lateral_clearance,
-            "steering_rate_deg_s": math.degrees(s.steering_rate),
+            "steering_rate_rad_s": s.steering_rate,
             "restitution": s.restitution,
             "tangential_ratio": s.tangential_ratio,
             "road_friction": s.road_friction,

@@ -10,7 +10,6 @@ not the rollover that may follow (docs/rollover.md).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import matplotlib
@@ -59,11 +58,12 @@ def rollover_study(out: str | Path, vehicles=VEHICLES, speeds_mph=SPEEDS_MPH,
                                            road_friction=mu))
                 m = result.metrics
                 counts = contact_counts(result)
-                cases.append({"target_vehicle": vehicle, "speed_mph": mph, "road_friction": mu,
+                cases.append({"target_vehicle": vehicle, "speed_m_s": mph * MPH,
+                              "road_friction": mu,
                               "peak_load_transfer": m.peak_load_transfer,
                               "peak_load_transfer_time_s": m.peak_load_transfer_time_s,
                               "wheel_lift": m.wheel_lift, "spin_out": m.spin_out,
-                              "yaw_rate_index_deg_s": math.degrees(m.yaw_rate_index_rad_s),
+                              "yaw_rate_index_rad_s": m.yaw_rate_index_rad_s,
                               "n_contacts": counts["n_contacts"],
                               "last_contact_time_s": counts["last_contact_time_s"],
                               **validity_columns(m)})
@@ -94,7 +94,7 @@ def _plot_peaks(summary: dict, out: Path) -> None:
         for mu in sorted({c["road_friction"] for c in summary["cases"]}):
             rows = [c for c in summary["cases"]
                     if c["target_vehicle"] == vehicle and c["road_friction"] == mu]
-            ax.plot([c["speed_mph"] for c in rows], [c["peak_load_transfer"] for c in rows],
+            ax.plot([c["speed_m_s"] / MPH for c in rows], [c["peak_load_transfer"] for c in rows],
                     LINES.get(mu, ":"), marker="o", color=STYLE.get(vehicle, "k"),
                     label=f"{vehicle} (SSF {ssf[vehicle]:.2f}), $\\mu_R$ = {mu:g}")
             ax.axhline(mu / ssf[vehicle], color=STYLE.get(vehicle, "k"), lw=0.8,

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -178,6 +179,57 @@ def test_interrupted_client_resumes_without_losing_or_duplicating(long_reference
     for name in METRICS:
         np.testing.assert_array_equal(final[name], long_reference[name])
     assert json.loads((tmp_path / "statistics.json").read_text())["succeeded"] == N_LONG
+
+
+# Moments [s] after the start of `pitsim study montecarlo` at which a Ctrl-C reaches the
+# whole process group: during the imports (about 1 s), the compile or cache load, the start
+# of the local cluster (its workers import pitsim for about 2 s) and the first chunks.
+CTRL_C_MOMENTS = (0.3, 1.0, 1.8, 2.6, 3.5)
+CTRL_C_MOMENTS_SLOW = tuple(round(0.2 + 0.1 * i, 1) for i in range(49))  # 0.2 ... 5.0 s
+
+
+def ctrl_c_at(moment, out):
+    """`pitsim study montecarlo` (the installed command) in a session of its own, and SIGINT
+    to its whole process group ``moment`` seconds after the start, as a terminal sends
+    Ctrl-C; returns (exit code, stderr lines), once every process of the group is gone."""
+    command = [str(Path(sys.executable).with_name("pitsim")), "study", "montecarlo",
+               "--sample", SAMPLES[0], "--n", "2000", "--chunk", "20",
+               "--set", "time_step=0.001", "--quiet", "--out", str(out)]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(moment)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    deadline = time.time() + 20
+    while time.time() < deadline:  # the workers are stopped by the study, not left behind
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise AssertionError(f"processes of the study left running after a Ctrl-C at {moment} s")
+    return proc.returncode, err.splitlines()
+
+
+def _check_ctrl_c(moment, tmp_path):
+    code, lines = ctrl_c_at(moment, tmp_path)
+    assert code == 130, (moment, code, lines)
+    assert len(lines) == 1 and lines[0].startswith("interrupted"), (moment, lines)
+    assert not any("Traceback" in line or "KeyboardInterrupt" in line for line in lines)
+
+
+@pytest.mark.parametrize("moment", CTRL_C_MOMENTS)
+def test_ctrl_c_at_any_moment_prints_one_line_and_exits_130(moment, tmp_path):
+    _check_ctrl_c(moment, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("moment", CTRL_C_MOMENTS_SLOW)
+def test_ctrl_c_at_any_moment_prints_one_line_and_exits_130_slow(moment, tmp_path):
+    _check_ctrl_c(moment, tmp_path)
 
 
 def test_killed_worker_loses_no_case(long_reference, tmp_path):

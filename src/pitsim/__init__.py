@@ -5,36 +5,23 @@ precision immobilization technique": the pursuer's ramp steering on a bicycle
 model (Eqs. 1-2), the 4-DOF vehicle model (Eqs. 3-6), the light-impact collision
 model (Eqs. 7-14) and the post-impact motion with successive contacts.
 
-The public API is what ``__all__`` lists (the README and the API reference show it).
+The public API is what ``__all__`` lists (the README and the API reference show it). Its
+names are declared in ``__init__.pyi`` and imported on first use (lazy_loader, Scientific
+Python's SPEC 1): ``import pitsim`` itself imports nothing heavy, so that the ``pitsim``
+command handles a Ctrl-C from its very start (pitsim.__main__).
 """
 
-from importlib import metadata as _metadata
+import lazy_loader as _lazy
 
-from pitsim.config import ConfigError, Scenario, Vehicle, load_scenario, load_vehicle
-from pitsim.metrics import Metrics
-from pitsim.results import BatchResult, Contact, StudyResult, grid, monte_carlo, open_study
-from pitsim.simulation import Result, SimulationError, Track, simulate, simulate_batch
+_attribute, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)
 
-__all__ = [
-    "BatchResult",
-    "ConfigError",
-    "Contact",
-    "Metrics",
-    "Result",
-    "Scenario",
-    "SimulationError",
-    "StudyResult",
-    "Track",
-    "Vehicle",
-    "grid",
-    "load_scenario",
-    "load_vehicle",
-    "monte_carlo",
-    "open_study",
-    "simulate",
-    "simulate_batch",
-]
-try:
-    __version__ = _metadata.version("pitsim")
-except _metadata.PackageNotFoundError:  # a source tree that was not installed
-    __version__ = "0+unknown"
+
+def __getattr__(name: str):
+    if name == "__version__":
+        from importlib import metadata
+
+        try:
+            return metadata.version("pitsim")
+        except metadata.PackageNotFoundError:  # a source tree that was not installed
+            return "0+unknown"
+    return _attribute(name)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import _thread
 import logging
 import math
 import sys
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -100,12 +102,28 @@ _INTERRUPTED = 130  # the exit code shells expect after Ctrl-C
 _announced = False
 
 
+def _quiet_shutdown() -> None:
+    """None of the noise of an interrupted library at exit: dask's and asyncio's logs."""
+    for name in ("distributed", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _reraise_swallowed_interrupt(unraisable) -> None:
+    """sys.unraisablehook of the command line: a Ctrl-C that lands in a callback from C (numba's
+    object-cache callback through ctypes, while the core compiles) cannot propagate and was
+    printed as "Exception ignored ..." while the command went on; it is raised again in the
+    main thread instead, silently."""
+    if issubclass(unraisable.exc_type, KeyboardInterrupt):
+        _thread.interrupt_main()
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def _interrupted(message: str) -> None:
     """End a study cut short by Ctrl-C: one line saying what is kept, exit code 130, and
     none of the shutdown noise of the libraries below (dask, zarr's asyncio loop)."""
     global _announced
-    for name in ("distributed", "asyncio"):
-        logging.getLogger(name).setLevel(logging.CRITICAL)
+    _quiet_shutdown()
     print(f"interrupted: {message}", file=sys.stderr)
     _announced = True
     raise typer.Exit(_INTERRUPTED)
@@ -756,15 +774,40 @@ def app_command(
 
 def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
+    sys.unraisablehook = _reraise_swallowed_interrupt
+    # a Ctrl-C while zarr waits for its event loop leaves zarr's coroutine unawaited, and
+    # Python warns about it as the interrupt unwinds, before any handler here
+    warnings.filterwarnings("ignore", message="coroutine .* was never awaited",
+                            category=RuntimeWarning)
     try:
         app()
     except KeyboardInterrupt:  # outside typer's own handling (it exits with 130 silently)
+        _quiet_shutdown()
+        print("interrupted", file=sys.stderr)
+        sys.exit(_INTERRUPTED)
+    except Exception as exc:
+        if not _caused_by_interrupt(exc):
+            raise
+        _quiet_shutdown()
         print("interrupted", file=sys.stderr)
         sys.exit(_INTERRUPTED)
     except SystemExit as exc:
         if exc.code == _INTERRUPTED and not _announced:
             print("interrupted", file=sys.stderr)
         raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether an error was raised because a Ctrl-C interrupted a library: pydantic-core,
+    for one, turns a KeyboardInterrupt raised while it builds a validator into a
+    SchemaError whose message or cause chain names it."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt) or "KeyboardInterrupt" in str(exc):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

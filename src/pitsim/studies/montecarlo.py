@@ -17,11 +17,14 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import re
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing import resource_tracker
 from pathlib import Path
 
 import numpy as np
@@ -372,8 +375,16 @@ def _connect(scheduler: str | None, workers: int):
     # worker processes are spawned: they inherit the blocked mask (and ignore SIGINT once
     # started, pitsim.studies._local_worker), so none prints a KeyboardInterrupt traceback
     # while importing; a Ctrl-C pressed meanwhile is delivered here when it is unblocked.
+    # The workers are spawned by threads of the cluster's event loop, which inherit the mask
+    # from this thread, but multiprocessing's resource tracker, when it is first started,
+    # *unblocks* SIGINT in the thread that starts it (CPython's resource_tracker.py,
+    # ensure_running: SIG_BLOCK, spawn, SIG_UNBLOCK) and the cluster's event loop would start
+    # it, so the workers would start with SIGINT deliverable (seen: /proc/PID/status SigBlk 0
+    # in a new worker, a KeyboardInterrupt traceback for a Ctrl-C in the first 3 s). It is
+    # started here first, while SIGINT is not blocked yet: later calls find it running.
     blocked = threading.current_thread() is threading.main_thread()
     if blocked:
+        _start_resource_tracker()
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         cluster = local_cluster(workers)
@@ -381,6 +392,24 @@ def _connect(scheduler: str | None, workers: int):
     finally:
         if blocked:
             signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker (if it is not running) with its standard error
+    on the null device. It cleans up the semaphores of worker processes that a Ctrl-C or a
+    kill ended, and then warns ("There appear to be 1 leaked semaphore objects") on the
+    terminal of a study that has already said it was interrupted; the clean-up is its job,
+    the warning is no news to a user. Standard error is redirected only while it starts."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        resource_tracker.ensure_running()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 def _remote_client(address: str):

@@ -14,6 +14,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR  # noqa: E402
+from pitsim.tables import write_atomic  # noqa: E402
 
 FOLLOW_WIDTH = 60.0  # [m], the widest view shown whole; wider runs follow the target
 
@@ -89,6 +90,7 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
 
     animation = FuncAnimation(fig, draw, frames=len(times), blit=False)
     path = Path(path)
-    animation.save(path, writer=PillowWriter(fps=max(1, round(speed / frame_interval))), dpi=dpi)
+    writer = PillowWriter(fps=max(1, round(speed / frame_interval)))
+    write_atomic(path, lambda tmp: animation.save(tmp, writer=writer, dpi=dpi))
     plt.close(fig)
     return path

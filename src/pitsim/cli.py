@@ -129,13 +129,6 @@ def _interrupted(message: str) -> None:
     raise typer.Exit(_INTERRUPTED)
 
 
-def _write_atomic(path: Path, writer) -> None:
-    """Write through a temporary file in the same folder, so no half-written file is left."""
-    from pitsim.tables import write_atomic
-
-    write_atomic(path, writer)
-
-
 def _write_json(path: Path, data: dict) -> None:
     from pitsim.tables import write_json
 
@@ -239,18 +232,17 @@ def run(
 
     try:
         prepare_folder(out)
-        from pitsim.tables import write_table
+        from pitsim.tables import write_atomic, write_table
 
         _write_json(out / "summary.json", result.summary())
-        _write_atomic(out / "scenario.toml",
-                      lambda tmp: tmp.write_text(to_toml(result.scenario)))
+        write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
         table = write_table(result.timeseries(), out / "timeseries", table_format)
-        _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
-        _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+        plot_trajectory(result, out / "trajectory.png")  # each written atomically
+        plot_states(result, out / "states.png")
         if animate:
             from pitsim.animate import animate_run
 
-            _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+            animate_run(result, out / "animation.gif")
     except ConfigError as exc:
         _fail(str(exc))
     except OSError as exc:

@@ -12,15 +12,16 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.core.contact import outline_corners  # noqa: E402
+from pitsim.tables import save_figure_atomic  # noqa: E402
 
 
 def save_figure(fig, out: Path, name: str, dpi: int = 130) -> list[Path]:
-    """Write a figure as out/name.png and out/name.svg, tightly cropped; close it."""
+    """Write a figure as out/name.png and out/name.svg (each atomically), tightly cropped;
+    close it."""
     paths = []
     for suffix in ("png", "svg"):
-        path = Path(out) / f"{name}.{suffix}"
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
-        paths.append(path)
+        paths.append(save_figure_atomic(fig, Path(out) / f"{name}.{suffix}", dpi=dpi,
+                                        bbox_inches="tight"))
     plt.close(fig)
     return paths
 
@@ -123,8 +124,7 @@ def plot_trajectory(result, path: str | Path, interval: float | None = None) -> 
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.autoscale_view()
-    path = Path(path)
-    fig.savefig(path, dpi=130, bbox_inches="tight", format="png")
+    path = save_figure_atomic(fig, Path(path), dpi=130, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -156,7 +156,6 @@ def plot_states(result, path: str | Path) -> Path:
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("Target response (contacts shaded; the first uses the collision model's "
                  "half-sine force profile)", fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=130, format="png")
+    path = save_figure_atomic(fig, Path(path), dpi=130)
     plt.close(fig)
     return path

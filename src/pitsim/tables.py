@@ -35,8 +35,8 @@ if typing.TYPE_CHECKING:  # pragma: no cover
 
 FORMATS = ("csv", "parquet")
 
-__all__ = ["FORMATS", "finite", "json_text", "table_frame", "write_atomic", "write_json",
-           "write_table"]
+__all__ = ["FORMATS", "finite", "json_text", "save_figure_atomic", "table_frame", "write_atomic",
+           "write_json", "write_table"]
 
 
 def write_atomic(path: Path, writer: Callable[[Path], object]) -> None:
@@ -54,6 +54,14 @@ def write_atomic(path: Path, writer: Callable[[Path], object]) -> None:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def save_figure_atomic(fig, path: Path, **options) -> Path:
+    """Save a matplotlib figure through ``write_atomic`` (the format from the suffix of
+    ``path``: png, svg, ...); ``options`` go to ``Figure.savefig``."""
+    path = Path(path)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, format=path.suffix[1:], **options))
+    return path
 
 
 def finite(value):

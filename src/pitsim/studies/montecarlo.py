@@ -625,6 +625,8 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
     import matplotlib.pyplot as plt
     import zarr
 
+    from pitsim.tables import save_figure_atomic
+
     group = zarr.open_group(str(store), mode="r")
     ok = counted_cases(group, include_invalid)
     out = Path(out)
@@ -646,9 +648,7 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
                  + (" (invalid physics included)" if include_invalid else
                     " with valid physics"), fontsize=11)
     for suffix in ("png", "svg"):
-        path = out / f"histograms.{suffix}"
-        fig.savefig(path, dpi=120)
-        paths.append(path)
+        paths.append(save_figure_atomic(fig, out / f"histograms.{suffix}", dpi=120))
     plt.close(fig)
     if risk_keys:
         kx, ky = risk_keys
@@ -668,9 +668,7 @@ def plot_montecarlo(store: str | Path, out: str | Path, risk_keys: tuple[str, st
         ax.set_ylabel(f"{ky} [{_unit_label(ky)}]")
         ax.set_title("Risk map: share of cases that spin out, per bin", fontsize=10)
         for suffix in ("png", "svg"):
-            path = out / f"risk_map.{suffix}"
-            fig.savefig(path, dpi=120)
-            paths.append(path)
+            paths.append(save_figure_atomic(fig, out / f"risk_map.{suffix}", dpi=120))
         plt.close(fig)
     return paths
 

@@ -111,3 +111,16 @@ def test_no_module_is_shadowed_by_a_function_of_the_same_name():
     module = importlib.import_module("pitsim.simulation")
     assert module.simulate is pitsim.simulate
     assert module.simulate_batch is pitsim.simulate_batch
+
+
+def test_the_metrics_table_of_the_api_reference_is_the_declaration():
+    """docs/api.md lists every metric with its unit, meaning and type, as METRIC_FIELDS does."""
+    from pitsim.core.measures import METRIC_FIELDS
+
+    api = (ROOT / "docs" / "api.md").read_text()
+    for field in METRIC_FIELDS:
+        unit = "-" if field.unit == "1" else field.unit
+        row = (f"| `{field.name}` | {unit} | {field.long_name.replace('|', chr(92) + '|')} | "
+               f"{field.kind.__name__} |")
+        assert row in api, f"docs/api.md lacks or differs from: {row}"
+    assert api.count("| `") == len(METRIC_FIELDS)  # and lists nothing else

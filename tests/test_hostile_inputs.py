@@ -93,7 +93,9 @@ def test_a_full_disk(tmp_path, monkeypatch):
     def full(path, writer):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(cli, "_write_atomic", full)
+    import pitsim.tables
+
+    monkeypatch.setattr(pitsim.tables, "write_atomic", full)  # every file goes through it
     result = invoke("run", "--set", "duration_after_contact=0.2", "--out", tmp_path, "--quiet")
     one_clear_line(result, cli.CANNOT_WRITE, "No space left on device")
 

@@ -188,12 +188,16 @@ CTRL_C_MOMENTS = (0.3, 1.0, 1.8, 2.6, 3.5)
 CTRL_C_MOMENTS_SLOW = tuple(round(0.2 + 0.1 * i, 1) for i in range(49))  # 0.2 ... 5.0 s
 
 
-def ctrl_c_at(moment, out):
-    """`pitsim study montecarlo` (the installed command) in a session of its own, and SIGINT
-    to its whole process group ``moment`` seconds after the start, as a terminal sends
-    Ctrl-C; returns (exit code, stderr lines), once every process of the group is gone."""
-    command = [str(Path(sys.executable).with_name("pitsim")), "study", "montecarlo",
-               "--sample", SAMPLES[0], "--n", "2000", "--chunk", "20",
+MONTECARLO = ["montecarlo", "--sample", SAMPLES[0], "--n", "2000", "--chunk", "20"]
+GRID = ["grid", "--vary", "restitution=" + ",".join(f"{e:.3f}" for e in np.linspace(0.1, 0.6, 40)),
+        "--vary", "road_friction=0.6,0.7,0.8,0.9,1.0", "--distributed", "--chunk", "20"]
+
+
+def ctrl_c_at(moment, out, study=MONTECARLO):
+    """`pitsim study ...` (the installed command) in a session of its own, and SIGINT to its
+    whole process group ``moment`` seconds after the start, as a terminal sends Ctrl-C;
+    returns (exit code, stderr lines), once every process of the group is gone."""
+    command = [str(Path(sys.executable).with_name("pitsim")), "study", *study,
                "--set", "time_step=0.001", "--quiet", "--out", str(out)]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,
@@ -214,8 +218,8 @@ def ctrl_c_at(moment, out):
     return proc.returncode, err.splitlines()
 
 
-def _check_ctrl_c(moment, tmp_path):
-    code, lines = ctrl_c_at(moment, tmp_path)
+def _check_ctrl_c(moment, tmp_path, study=MONTECARLO):
+    code, lines = ctrl_c_at(moment, tmp_path, study)
     assert code == 130, (moment, code, lines)
     assert len(lines) == 1 and lines[0].startswith("interrupted"), (moment, lines)
     assert not any("Traceback" in line or "KeyboardInterrupt" in line for line in lines)
@@ -224,6 +228,11 @@ def _check_ctrl_c(moment, tmp_path):
 @pytest.mark.parametrize("moment", CTRL_C_MOMENTS)
 def test_ctrl_c_at_any_moment_prints_one_line_and_exits_130(moment, tmp_path):
     _check_ctrl_c(moment, tmp_path)
+
+
+@pytest.mark.parametrize("moment", (1.8, 3.0))
+def test_ctrl_c_in_a_distributed_grid_prints_one_line_and_exits_130(moment, tmp_path):
+    _check_ctrl_c(moment, tmp_path, GRID)
 
 
 @pytest.mark.slow

@@ -171,3 +171,25 @@ def test_version_and_short_help():
         proc = pitsim(*args)
         assert proc.returncode == 0, (args, proc.stderr)
         assert proc.stdout.startswith("Usage: "), args
+
+
+def test_a_ctrl_c_swallowed_by_a_callback_from_c_is_raised_again(monkeypatch):
+    """A KeyboardInterrupt raised inside a ctypes callback (numba's, while the core compiles)
+    cannot propagate: Python prints "Exception ignored ..." and goes on. The CLI's
+    unraisablehook raises it again in the main thread, so that the command ends as
+    interrupted instead of running on."""
+    import ctypes
+    import time
+
+    from pitsim import cli
+
+    def callback():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sys, "unraisablehook", cli._reraise_swallowed_interrupt)
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        ctypes.CFUNCTYPE(None)(callback)()  # swallowed by ctypes, handed to the hook
+        while time.monotonic() - started < 5:
+            time.sleep(0.01)
+    assert time.monotonic() - started < 2  # raised again within a moment [s]

@@ -6,6 +6,7 @@ import _thread
 import logging
 import math
 import sys
+import threading
 import warnings
 from pathlib import Path
 from typing import Annotated
@@ -112,9 +113,10 @@ def _reraise_swallowed_interrupt(unraisable) -> None:
     """sys.unraisablehook of the command line: a Ctrl-C that lands in a callback from C (numba's
     object-cache callback through ctypes, while the core compiles) cannot propagate and was
     printed as "Exception ignored ..." while the command went on; it is raised again in the
-    main thread instead, silently."""
+    main thread instead, silently, a moment later from another thread (raised from this
+    hook, it would be swallowed again)."""
     if issubclass(unraisable.exc_type, KeyboardInterrupt):
-        _thread.interrupt_main()
+        threading.Timer(0.02, _thread.interrupt_main).start()
         return
     sys.__unraisablehook__(unraisable)
 

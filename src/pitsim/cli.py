@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import _thread
 import logging
 import math
 import sys
+import threading
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -108,22 +111,32 @@ _INTERRUPTED = 130  # the exit code shells expect after Ctrl-C
 _announced = False
 
 
+def _quiet_shutdown() -> None:
+    """None of the noise of an interrupted library at exit: dask's and asyncio's logs."""
+    for name in ("distributed", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _reraise_swallowed_interrupt(unraisable) -> None:
+    """sys.unraisablehook of the command line: a Ctrl-C that lands in a callback from C (numba's
+    object-cache callback through ctypes, while the core compiles) cannot propagate and was
+    printed as "Exception ignored ..." while the command went on; it is raised again in the
+    main thread instead, silently, a moment later from another thread (raised from this
+    hook, it would be swallowed again)."""
+    if issubclass(unraisable.exc_type, KeyboardInterrupt):
+        threading.Timer(0.02, _thread.interrupt_main).start()
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def _interrupted(message: str) -> None:
     """End a study cut short by Ctrl-C: one line saying what is kept, exit code 130, and
     none of the shutdown noise of the libraries below (dask, zarr's asyncio loop)."""
     global _announced
-    for name in ("distributed", "asyncio"):
-        logging.getLogger(name).setLevel(logging.CRITICAL)
+    _quiet_shutdown()
     print(f"interrupted: {message}", file=sys.stderr)
     _announced = True
     raise typer.Exit(_INTERRUPTED)
-
-
-def _write_atomic(path: Path, writer) -> None:
-    """Write through a temporary file in the same folder, so no half-written file is left."""
-    from pitsim.tables import write_atomic
-
-    write_atomic(path, writer)
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -229,18 +242,17 @@ def run(
 
     try:
         prepare_folder(out)
-        from pitsim.tables import write_table
+        from pitsim.tables import write_atomic, write_table
 
         _write_json(out / "summary.json", result.summary())
-        _write_atomic(out / "scenario.toml",
-                      lambda tmp: tmp.write_text(to_toml(result.scenario)))
+        write_atomic(out / "scenario.toml", lambda tmp: tmp.write_text(to_toml(result.scenario)))
         table = write_table(result.timeseries(), out / "timeseries", table_format)
-        _write_atomic(out / "trajectory.png", lambda tmp: plot_trajectory(result, tmp))
-        _write_atomic(out / "states.png", lambda tmp: plot_states(result, tmp))
+        plot_trajectory(result, out / "trajectory.png")  # each written atomically
+        plot_states(result, out / "states.png")
         if animate:
             from pitsim.animate import animate_run
 
-            _write_atomic(out / "animation.gif", lambda tmp: animate_run(result, tmp))
+            animate_run(result, out / "animation.gif")
     except ConfigError as exc:
         _fail(str(exc))
     except OSError as exc:
@@ -650,8 +662,9 @@ def esc(
         table.add_column(escape(column))  # "[deg]" is not rich markup
     for name, case in made["summary"].items():
         table.add_row(name, "yes" if case["spin_out"] else "no",
-                      f"{case['heading_change_end_deg']:.0f}",
-                      f"{case['peak_yaw_rate_deg_s']:.0f}", f"{case['peak_sideslip_deg']:.0f}",
+                      f"{math.degrees(case['heading_change_rad']):.0f}",
+                      f"{math.degrees(case['peak_yaw_rate_rad_s']):.0f}",
+                      f"{math.degrees(case['peak_sideslip_rad']):.0f}",
                       str(case["n_contacts"]), f"{case['last_contact_time_s']:.2f}",
                       "valid" if case["valid"] else f"INVALID: {case['invalid_reasons']}")
     console.print(table)
@@ -676,16 +689,18 @@ def rollover(
     table = Table(title="Peak |load transfer ratio| of the target (1 = two-wheel lift)")
     table.add_column("target (SSF)")
     table.add_column("road adhesion")
-    speeds = sorted({c["speed_mph"] for c in summary["cases"]})
-    for mph in speeds:
-        table.add_column(f"{mph} mph", justify="right")
+    from pitsim.units import from_si
+
+    speeds = sorted({c["speed_m_s"] for c in summary["cases"]})  # SI in the summary
+    for speed in speeds:
+        table.add_column(f"{from_si(speed, 'mph', 'm/s'):.0f} mph", justify="right")
     ssf = summary["static_stability_factor"]
     for vehicle in ssf:
         for mu in sorted({c["road_friction"] for c in summary["cases"]}):
             cells = []
-            for mph in speeds:
+            for speed in speeds:
                 case = next(c for c in summary["cases"] if c["target_vehicle"] == vehicle
-                            and c["road_friction"] == mu and c["speed_mph"] == mph)
+                            and c["road_friction"] == mu and c["speed_m_s"] == speed)
                 cells.append(f"{case['peak_load_transfer']:.2f}"
                              + (" LIFT" if case["wheel_lift"] else ""))
             table.add_row(f"{vehicle} ({ssf[vehicle]:.2f})", f"{mu:g}", *cells)
@@ -719,7 +734,7 @@ def drivetrain(
     rows: dict = {}
     for case in summary["cases"]:
         rows.setdefault((case["severity"], case["throttle_m_s2"]), {})[case["drivetrain"]] = \
-            case["heading_change_end_deg"]
+            math.degrees(case["heading_change_rad"])
     for (severity, throttle), values in rows.items():
         table.add_row(severity, f"{throttle:g}", *(f"{values[d]:.0f}" for d in DRIVETRAINS))
     console.print(table)
@@ -772,15 +787,40 @@ def app_command(
 
 def main() -> None:
     """Entry point: no traceback for an interrupt; exit code 130 as shells expect."""
+    sys.unraisablehook = _reraise_swallowed_interrupt
+    # a Ctrl-C while zarr waits for its event loop leaves zarr's coroutine unawaited, and
+    # Python warns about it as the interrupt unwinds, before any handler here
+    warnings.filterwarnings("ignore", message="coroutine .* was never awaited",
+                            category=RuntimeWarning)
     try:
         app()
     except KeyboardInterrupt:  # outside typer's own handling (it exits with 130 silently)
+        _quiet_shutdown()
+        print("interrupted", file=sys.stderr)
+        sys.exit(_INTERRUPTED)
+    except Exception as exc:
+        if not _caused_by_interrupt(exc):
+            raise
+        _quiet_shutdown()
         print("interrupted", file=sys.stderr)
         sys.exit(_INTERRUPTED)
     except SystemExit as exc:
         if exc.code == _INTERRUPTED and not _announced:
             print("interrupted", file=sys.stderr)
         raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether an error was raised because a Ctrl-C interrupted a library: pydantic-core,
+    for one, turns a KeyboardInterrupt raised while it builds a validator into a
+    SchemaError whose message or cause chain names it."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt) or "KeyboardInterrupt" in str(exc):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

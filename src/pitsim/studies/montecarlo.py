@@ -17,24 +17,26 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import re
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing import resource_tracker
 from pathlib import Path
 
 import numpy as np
 
 from pitsim import storage
 from pitsim.config import ConfigError, Scenario, _unit_of, load_scenario
-from pitsim.core.measures import VALIDITY_REASONS
-from pitsim.metrics import Metrics
+from pitsim.core.measures import METRIC_NAMES, VALIDITY_REASONS
 from pitsim.progress import CasesProgress
 from pitsim.results import input_attrs, metric_attrs
 from pitsim.units import from_si, to_si
 
-METRICS = tuple(Metrics.__dataclass_fields__)
+METRICS = METRIC_NAMES  # one array per metric in a case store
 STORE = "results.zarr"
 _DISTRIBUTION = re.compile(r"^\s*(\w+)\s*\(([^)]*)\)\s*$")
 _PARAMETERS = {"uniform": 2, "normal": 2, "lognormal": 2, "triangular": 3}
@@ -375,8 +377,16 @@ def _connect(scheduler: str | None, workers: int):
     # worker processes are spawned: they inherit the blocked mask (and ignore SIGINT once
     # started, pitsim.studies._local_worker), so none prints a KeyboardInterrupt traceback
     # while importing; a Ctrl-C pressed meanwhile is delivered here when it is unblocked.
+    # The workers are spawned by threads of the cluster's event loop, which inherit the mask
+    # from this thread, but multiprocessing's resource tracker, when it is first started,
+    # *unblocks* SIGINT in the thread that starts it (CPython's resource_tracker.py,
+    # ensure_running: SIG_BLOCK, spawn, SIG_UNBLOCK) and the cluster's event loop would start
+    # it, so the workers would start with SIGINT deliverable (seen: /proc/PID/status SigBlk 0
+    # in a new worker, a KeyboardInterrupt traceback for a Ctrl-C in the first 3 s). It is
+    # started here first, while SIGINT is not blocked yet: later calls find it running.
     blocked = threading.current_thread() is threading.main_thread()
     if blocked:
+        _start_resource_tracker()
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         cluster = local_cluster(workers)
@@ -384,6 +394,24 @@ def _connect(scheduler: str | None, workers: int):
     finally:
         if blocked:
             signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker (if it is not running) with its standard error
+    on the null device. It cleans up the semaphores of worker processes that a Ctrl-C or a
+    kill ended, and then warns ("There appear to be 1 leaked semaphore objects") on the
+    terminal of a study that has already said it was interrupted; the clean-up is its job,
+    the warning is no news to a user. Standard error is redirected only while it starts."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        resource_tracker.ensure_running()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 def _remote_client(address: str):
@@ -600,6 +628,8 @@ def plot_montecarlo(store, out: str | Path, risk_keys: tuple[str, str] | None,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from pitsim.tables import save_figure_atomic
+
     group = storage.open_group(store, mode="r")
     ok = counted_cases(group, include_invalid)
     out = Path(out)
@@ -621,9 +651,7 @@ def plot_montecarlo(store, out: str | Path, risk_keys: tuple[str, str] | None,
                  + (" (invalid physics included)" if include_invalid else
                     " with valid physics"), fontsize=11)
     for suffix in ("png", "svg"):
-        path = out / f"histograms.{suffix}"
-        fig.savefig(path, dpi=120)
-        paths.append(path)
+        paths.append(save_figure_atomic(fig, out / f"histograms.{suffix}", dpi=120))
     plt.close(fig)
     if risk_keys:
         kx, ky = risk_keys
@@ -643,9 +671,7 @@ def plot_montecarlo(store, out: str | Path, risk_keys: tuple[str, str] | None,
         ax.set_ylabel(f"{ky} [{_unit_label(ky)}]")
         ax.set_title("Risk map: share of cases that spin out, per bin", fontsize=10)
         for suffix in ("png", "svg"):
-            path = out / f"risk_map.{suffix}"
-            fig.savefig(path, dpi=120)
-            paths.append(path)
+            paths.append(save_figure_atomic(fig, out / f"risk_map.{suffix}", dpi=120))
         plt.close(fig)
     return paths
 

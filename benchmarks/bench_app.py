@@ -39,20 +39,22 @@ def server_side(n: int) -> list[float]:
     return times
 
 
-def in_browser(url: str, n: int) -> list[float]:
+def in_browser(url: str, n: int) -> list[dict]:
+    """n changes of the lateral clearance, each timed by browser.set_and_time."""
     with browser.chrome() as driver:
         browser.open_page(driver, url)
         time.sleep(2)
         for value in (0.61, 0.79):  # the first changes of a session warm Panel and Bokeh
             browser.set_and_time(driver, "lateral_clearance", value)
-        times = []
+        changes = []
         for k in range(n):
             value = VALUES[k % len(VALUES)] + 1e-3 * (k % 2)
             if value == 0.8:
                 value = 0.8001
-            times.append(browser.set_and_time(driver, "lateral_clearance", value))
-            time.sleep(0.2)
-        return times
+            changes.append(browser.set_and_time(driver, "lateral_clearance", value))
+        if any(c["ms"] < 0 for c in changes):
+            raise SystemExit("a change did not reach the page within 10 s")
+        return changes
 
 
 def screenshot(url: str, path: Path) -> None:
@@ -100,8 +102,11 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(summary("server side (validate, simulate, views)", server_side(args.n)))
     with browser.running_app() as (url, _):
-        times = in_browser(url, args.n)
-        print(summary("change -> updated page (Chromium)", times))
+        changes = in_browser(url, args.n)
+        print(summary("change -> updated page (Chromium)", [c["ms"] for c in changes]))
+        print(summary("change -> new index on screen", [c["index_ms"] for c in changes]))
+        print(f"plot repaints per change: {statistics.median(c['paints'] for c in changes):g} "
+              f"(median) on {statistics.median(c['plots'] for c in changes):g} plots")
         print(f"load average after: {os.getloadavg()[0]:.2f}")
         if args.screenshot:
             screenshot(url, args.screenshot)

@@ -238,6 +238,45 @@ def test_pinning_a_and_changing_b_shows_both():
     assert "lateral_clearance: A default &rarr; B 1.2" in page.compare_text.object
 
 
+def test_the_controls_skip_panels_wait_for_more_events():
+    """Panel processes a browser event after a 50 ms wait (Syncable._debounce, private):
+    the controls turn it off. Fails if a Panel release renames or drops the mechanism."""
+    from panel.reactive import Syncable
+
+    assert Syncable._debounce == 50  # [ms] Panel 1.9's wait
+    page = Explorer()
+    number = page.widgets["lateral_clearance"]
+    assert number._debounce == number._slider._debounce == number._value_edit._debounce == 0
+    assert page.widgets["side"]._debounce == 0
+
+
+def test_the_views_ranges_hold_both_runs_at_equal_scales_in_the_top_view():
+    """The ranges are set by the server (no range recomputed in the browser): every point
+    of A and B is inside them, and a metre is as long in X as in Y on the screen."""
+    page = Explorer()
+    page._pin()
+    set_control(page, "lateral_clearance", 0.4)
+    runs = (page.view, page.pinned)
+    x, y = page.top.x_range, page.top.y_range
+    for frame_px in ((1165, 330), (700, 400)):  # the browser reports the frame's size
+        for name, px in zip(("inner_width", "inner_height"), frame_px, strict=True):
+            page.top.set_from_json(name, px)  # as the browser's message sets it
+        assert (x.end - x.start) / frame_px[0] == pytest.approx(
+            (y.end - y.start) / frame_px[1], rel=1e-12)  # [m/px]
+        for run in runs:
+            ghosts = run.ghosts()
+            for xs, ys in zip(ghosts["xs"], ghosts["ys"], strict=True):
+                assert x.start < xs.min() and xs.max() < x.end  # [m]
+                assert y.start < ys.min() and ys.max() < y.end
+            assert (x.reset_start, x.reset_end) == (x.start, x.end)  # what reset returns to
+    for name, rng in page.y_ranges.items():
+        for run in runs:
+            values = run.series()[name]
+            assert rng.start < values.min() <= values.max() < rng.end, name
+    assert page.t_range.start == page.pinned.time[0] == page.view.time[0]
+    assert page.t_range.end == max(page.view.time[-1], page.pinned.time[-1])  # [s]
+
+
 @pytest.fixture(scope="module")
 def study_folder(tmp_path_factory):
     from pitsim.studies.grid import Axis, run_grid

@@ -162,3 +162,15 @@ return viewOf(m).el.shadowRoot.querySelector('input[type=file]');""")
     assert shown == index_deg_s(summary)
     speed = browser.input_element(page, "speed").get_attribute("value")
     assert float(speed) == 22.352  # the controls show the file's values in their units
+
+
+def test_a_change_repaints_each_plot_once_with_the_new_index(page, tmp_path):
+    """All that a change updates reaches the browser as one message: the new index and one
+    repaint of each of the seven plots (a second message or a range recomputed in the browser
+    paints them twice; the time it takes is measured in benchmarks/bench_app.py)."""
+    browser.set_and_time(page, "lateral_clearance", 0.7)  # the page settles after loading
+    change = browser.set_and_time(page, "lateral_clearance", 0.9)
+    assert change["ms"] > 0 and change["index_ms"] > 0
+    assert change["paints"] == change["plots"] == 7
+    _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=0.9")
+    assert browser.index_shown(page) == index_deg_s(summary)

@@ -192,27 +192,57 @@ def type_value(driver, key: str, text: str) -> None:
         .send_keys(text).send_keys(Keys.ENTER).perform()
 
 
-def set_and_time(driver, key: str, value, timeout_ms: float = 10000) -> float:
-    """Set a control's value in the browser and return the milliseconds until the page shows
-    the new run: the index text has changed and the browser has painted a frame after it."""
+def set_and_time(driver, key: str, value, timeout_ms: float = 10000,
+                 quiet_ms: float = 250) -> dict:
+    """Change a control in the browser as its input box does on Enter (its DOM ``change``
+    event) and time, on the browser's clock, until the page shows the new run: the index text
+    has changed and every Bokeh plot that repainted after the change has put its last paint
+    on screen (the animation frame after it). The page then stays ``quiet_ms`` without a
+    repaint, so that a late paint is counted, not missed.
+
+    Returns {"ms": change -> updated page, "index_ms": change -> frame showing the new index,
+    "paints": plot repaints after the change, "plots": plots that repainted}; ms is -1 on a
+    timeout."""
     return driver.execute_async_script(JS_HELPERS + r"""
-const [key, value, timeout, done] = arguments;
+const [key, value, timeout, quiet, done] = arguments;
+const plots = [];
+const walk = (view) => {
+  if (view.repainted !== undefined && view.model.type.endsWith('Figure')) plots.push(view);
+  for (const child of (view.child_views || [])) walk(child);
+};
+for (const root of Object.values(Bokeh.index)) walk(root);
+let paints = 0, lastFrame = null, indexFrame = null;
+const painted = new Set();
+const onPaint = function () {
+  paints += 1; painted.add(this);
+  requestAnimationFrame(() => { lastFrame = performance.now(); });
+};
+const slots = plots.map((view) => { const slot = onPaint.bind(view);
+                                    view.repainted.connect(slot); return [view, slot]; });
+const finish = (ms) => {
+  for (const [view, slot] of slots) view.repainted.disconnect(slot);
+  done({ms, index_ms: indexFrame === null ? -1 : indexFrame - t0, paints,
+        plots: painted.size});
+};
 const before = textOf('index');
-const model = valueModel(key);
+const input = viewOf(valueModel(key)).input_el;
+input.value = String(value);
 const t0 = performance.now();
-model.value = value;
+input.dispatchEvent(new Event('change'));
 const poll = () => {
-  const now = textOf('index');
-  if (now !== before) {
-    requestAnimationFrame(() => done(performance.now() - t0));
-  } else if (performance.now() - t0 > timeout) {
-    done(-1);
+  const now = performance.now();
+  if (indexFrame === null && textOf('index') !== before) indexFrame = now;
+  const end = Math.max(indexFrame ?? Infinity, lastFrame ?? 0);
+  if (indexFrame !== null && now - Math.max(end, indexFrame) > quiet) {
+    finish(end - t0);
+  } else if (now - t0 > timeout) {
+    finish(-1);
   } else {
     requestAnimationFrame(poll);
   }
 };
 requestAnimationFrame(poll);
-""", key, value, timeout_ms)
+""", key, value, timeout_ms, quiet_ms)
 
 
 def click_button(driver, label: str) -> None:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, DataRange1d
+from bokeh.core.property.descriptors import UnsetValueError
+from bokeh.models import ColumnDataSource, Range1d
 from bokeh.plotting import figure
 from bokeh.transform import factor_cmap
 
@@ -45,6 +46,7 @@ from pitsim.units import from_si
 log = logging.getLogger("pitsim.app")
 PINNED_COLOR = "#6b6b6b"
 CARS = ["target", "pursuer"]
+TOP_FRAME = (1165, 330)  # [px] the top view's frame in a 1600 px wide window, until known
 FRAME_STEP = 2  # frames per player tick: 0.02 s of the run every 40 ms, half speed
 
 STYLE = """
@@ -60,17 +62,32 @@ table.pitsim td:first-child, table.pitsim th:first-child {text-align: left;}
 
 
 def _guarded(method):
-    """Run a callback; any failure becomes the page's error line, never a traceback."""
+    """Run a callback; any failure becomes the page's error line, never a traceback. Every
+    change the callback makes to the page reaches the browser as one message (so that the
+    browser applies them together and repaints each plot once)."""
     @functools.wraps(method)
     def wrapper(self, *args, **kwargs):
-        try:
-            return method(self, *args, **kwargs)
-        except (ConfigError, SimulationError) as exc:
-            self.show_error(str(exc))
-        except Exception as exc:  # noqa: BLE001 - the page must survive any failure
-            log.exception("pitsim app: callback failed")
-            self.show_error(f"internal error ({type(exc).__name__}): {exc}")
+        with pn.io.unlocked():
+            try:
+                return method(self, *args, **kwargs)
+            except (ConfigError, SimulationError) as exc:
+                self.show_error(str(exc))
+            except Exception as exc:  # noqa: BLE001 - the page must survive any failure
+                log.exception("pitsim app: callback failed")
+                self.show_error(f"internal error ({type(exc).__name__}): {exc}")
     return wrapper
+
+
+def equal_scale_ranges(x, y, aspect: float, margin: float = 0.05):
+    """(x range, y range) that hold every point (x, y) with ``margin`` of the span on each
+    side and draw a metre as long in x as in y in a frame of width / height = ``aspect``."""
+    x_low, x_high = float(np.nanmin(x)), float(np.nanmax(x))
+    y_low, y_high = float(np.nanmin(y)), float(np.nanmax(y))
+    dx = max(x_high - x_low, 1.0) * (1 + 2 * margin)
+    dy = max(y_high - y_low, 1.0) * (1 + 2 * margin)
+    dx, dy = max(dx, dy * aspect), max(dy, dx / aspect)
+    cx, cy = 0.5 * (x_low + x_high), 0.5 * (y_low + y_high)
+    return (cx - dx / 2, cx + dx / 2), (cy - dy / 2, cy + dy / 2)
 
 
 def _table(header, rows, test_id: str) -> str:
@@ -94,6 +111,7 @@ class Explorer:
         self.study = None
         self._syncing = False
         self._shown_time: float | None = None
+        self._top_aspect = TOP_FRAME[0] / TOP_FRAME[1]
         # fixed heights: a new text then redraws the pane only, not the page's layout
         self.error = pn.pane.HTML("", css_classes=["pitsim-error"], sizing_mode="stretch_width",
                                   height=40,
@@ -113,6 +131,15 @@ class Explorer:
             sizing_mode="stretch_width", stylesheets=[STYLE])
         self.tabs = self.layout[1]
         self.rerun()
+        pn.state.onload(self._loaded)
+
+    @_guarded
+    def _loaded(self):
+        """Once the page is shown: send each text pane once more. Panel sends a pane's style
+        sheets again with its first update in a session, and the browser then lays the
+        whole page out anew (seconds on a loaded machine); here, not at the first change."""
+        for pane in (self.error, self.index, self.compare_text, self.clock, self.metrics):
+            pane.param.trigger("object")
 
     # --- controls ------------------------------------------------------------------------
 
@@ -140,10 +167,14 @@ class Explorer:
         else:
             widget = pn.widgets.TextInput(value=c.default, **common)
         widget.param.watch(functools.partial(self._changed, c.key), "value")
+        # Panel waits 50 ms after a browser event for more before it processes them; a run
+        # and its redraw take a few ms. Panel 1.9 has no public option for it (value_throttled
+        # waits as long), so the class attribute is set per widget; a test checks that it
+        # is still Panel's mechanism.
         for part in (widget, getattr(widget, "_slider", None),
                      getattr(widget, "_value_edit", None)):
             if part is not None:
-                part._debounce = 0  # Panel waits 50 ms for more events; a run takes 20 ms
+                part._debounce = 0
         return widget
 
     def _file_options(self, c) -> dict:
@@ -260,7 +291,11 @@ class Explorer:
             ("contacts", {"x": [], "y": [], "n": [], "t": [], "left": [], "right": []}))}
             for run in ("B", "A")}
         colors = factor_cmap("car", [TARGET_COLOR, PURSUER_COLOR], CARS)
-        top = figure(height=400, sizing_mode="stretch_width", match_aspect=True,
+        # the top view's ranges are set with each run, to equal scales in x and y for the
+        # frame's size as the browser reports it (_fit_top_view): Bokeh's match_aspect would
+        # recompute them in the browser and paint the view a second time
+        top = figure(height=400, sizing_mode="stretch_width", x_range=Range1d(0, 1),
+                     y_range=Range1d(0, 1), min_border_left=60,
                      x_axis_label="X along the road [m]", y_axis_label="Y, to the left [m]",
                      tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None,
                      title="Top view: outlines every 0.25 s, CG paths, contact points")
@@ -289,21 +324,25 @@ class Explorer:
         top.legend.label_text_font_size = "11px"
         top.legend.background_fill_alpha = 0.7
         self.top = top
+        top.on_change("inner_width", self._top_resized)
+        top.on_change("inner_height", self._top_resized)
         panels = []
-        x_range = None
+        # explicit ranges, set with each run (_set_ranges): a DataRange1d shared by six plots
+        # is recomputed as each paints and makes all of them paint a second time
+        self.t_range = Range1d(0, 1)
+        self.y_ranges = {}
         for name, label, _ in SERIES:
             fig = figure(height=190, sizing_mode="stretch_width", x_axis_label="time [s]",
                          title=label, tools="pan,box_zoom,reset,save", toolbar_location=None,
-                         **({"x_range": x_range} if x_range is not None else {}))
-            x_range = fig.x_range
+                         x_range=self.t_range, y_range=Range1d(0, 1))
+            self.y_ranges[name] = fig.y_range
             fig.min_border_left = 60  # room for any tick labels: a new run keeps the layout
             fig.title.text_font_size = "12px"
             fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["contacts"],
                      fill_color=CONTACT_COLOR, fill_alpha=0.25, line_alpha=0)
-            lines = [fig.line("t", name, source=a["track"], color=PINNED_COLOR,
-                              line_dash="dashed", line_width=1.5),
-                     fig.line("t", name, source=b["track"], color=TARGET_COLOR, line_width=2)]
-            fig.y_range = DataRange1d(renderers=lines)  # the shading does not stretch it
+            fig.line("t", name, source=a["track"], color=PINNED_COLOR, line_dash="dashed",
+                     line_width=1.5)
+            fig.line("t", name, source=b["track"], color=TARGET_COLOR, line_width=2)
             fig.vspan(x="t", source=b["now"], line_color="black", line_width=1)  # cursor
             panels.append(fig)
         self.player = pn.widgets.Player(label="time", start=0, end=1, value=0, step=FRAME_STEP,
@@ -362,21 +401,72 @@ class Explorer:
         self.live = pn.Row(sidebar, main, sizing_mode="stretch_width")
 
     def _draw(self):
+        """Redraw every view for the current run (one message, _guarded). What changes the
+        page's layout goes first: the text panes (a pane's first update in a session also
+        resends its style sheets) and the player's length. Bokeh lays the page out and
+        repaints the plots at once when it applies them, in the middle of the message; the
+        plots' sources must not be half updated then (Bokeh 3.9 fails on it, and the rest
+        of the message is lost)."""
         v = self.view
         t_old = self._shown_time
-        for name, data in (("ghost", v.ghosts()), ("track", {**v.series(), **v.paths()}),
-                           ("contacts", {**v.contacts(), **v.contact_windows()})):
-            self.src["B"][name].data = data
+        self.index.object = self._index_html()
+        self._tables()
         frames = len(v.index)
         frame = v.frame_at(t_old) if t_old is not None else frames - 1
+        self.clock.object = self._clock_html(frame)
         if self.player.end != frames - 1:
             self.player.end = frames - 1
+        series = v.series()
+        for name, data in (("ghost", v.ghosts()), ("track", {**series, **v.paths()}),
+                           ("contacts", {**v.contacts(), **v.contact_windows()})):
+            self.src["B"][name].data = data
+        self._set_ranges(series, self.pinned.series() if self.pinned else None)
+        self._fit_top_view()
         if self.player.value != frame:
             self.player.value = frame  # draws the frame
         else:
             self._show_frame(frame)
-        self.index.object = self._index_html()
-        self._tables()
+
+    def _set_ranges(self, series: dict, pinned: dict | None) -> None:
+        """Fit the time series' ranges to the runs shown (B, and A when pinned): time end to
+        end, each quantity with a 5 % margin. The reset tool returns to them."""
+        runs = [series] if pinned is None else [series, pinned]
+        for name, rng in (("t", self.t_range), *self.y_ranges.items()):
+            low = min(float(np.nanmin(run[name])) for run in runs)
+            high = max(float(np.nanmax(run[name])) for run in runs)
+            if name != "t":
+                span = high - low
+                pad = 0.05 * span if span > 0 else 0.5 * max(abs(high), 1.0)
+                low, high = low - pad, high + pad
+            rng.update(start=low, end=high, reset_start=low, reset_end=high)
+
+    def _fit_top_view(self) -> None:
+        """The top view's ranges: every outline and path drawn, 5 % margin, one metre as
+        long in x as in y on the screen (the frame's size as the browser last reported it)."""
+        runs = [self.view] if self.pinned is None else [self.view, self.pinned]
+        xs = np.concatenate([np.ravel(run.ghosts()["xs"]) for run in runs]
+                            + [run.paths()[k] for run in runs for k in ("tx", "px")])
+        ys = np.concatenate([np.ravel(run.ghosts()["ys"]) for run in runs]
+                            + [run.paths()[k] for run in runs for k in ("ty", "py")])
+        width, height = self._top_frame()
+        x_range, y_range = equal_scale_ranges(xs, ys, width / height)
+        for rng, (low, high) in ((self.top.x_range, x_range), (self.top.y_range, y_range)):
+            rng.update(start=low, end=high, reset_start=low, reset_end=high)
+        self._top_aspect = width / height
+
+    def _top_frame(self) -> tuple[int, int]:
+        """[px] the top view's frame as the browser reported it (TOP_FRAME until then)."""
+        try:
+            width, height = self.top.inner_width, self.top.inner_height
+        except UnsetValueError:
+            return TOP_FRAME
+        return (width, height) if width > 0 and height > 0 else TOP_FRAME
+
+    @_guarded
+    def _top_resized(self, _attr, _old, _new):
+        width, height = self._top_frame()
+        if self.view is not None and abs(width / height / self._top_aspect - 1) > 0.01:
+            self._fit_top_view()
 
     def _tables(self):
         m = self.view.result.metrics
@@ -411,15 +501,20 @@ class Explorer:
         frame = int(np.clip(frame, 0, len(v.index) - 1))
         t = float(v.time[frame])
         self._shown_time = t
-        self.src["B"]["now"].data = {**v.outlines(frame), "t": [t, t]}
+        self.clock.object = self._clock_html(frame)
+        self.src["B"]["now"].data = {**v.outlines(frame), "t": [t, t]}  # after the text
         if self.pinned is not None:
             self.src["A"]["now"].data = {**self.pinned.outlines(self.pinned.frame_at(t)),
                                          "t": [t, t]}
-        r = v.result
+
+    def _clock_html(self, frame: int) -> str:
+        v = self.view
+        t = float(v.time[frame])
         i = int(v.index[frame])
-        self.clock.object = (f"<span style='font-family:monospace'>t = {t:5.2f} s &nbsp; "
-                             f"yaw rate {math.degrees(r.target.yaw_rate[i]):7.1f} deg/s "
-                             f"&nbsp; force {r.contact_force[i] / 1e3:5.1f} kN</span>")
+        r = v.result
+        return (f"<span style='font-family:monospace'>t = {t:5.2f} s &nbsp; "
+                f"yaw rate {math.degrees(r.target.yaw_rate[i]):7.1f} deg/s "
+                f"&nbsp; force {r.contact_force[i] / 1e3:5.1f} kN</span>")
 
     # --- compare -------------------------------------------------------------------------
 

@@ -112,6 +112,7 @@ class Explorer:
         self._syncing = False
         self._shown_time: float | None = None
         self._top_aspect = TOP_FRAME[0] / TOP_FRAME[1]
+        self._ghosts: dict[str, dict] = {}  # the top view's faded outlines of B and A
         # fixed heights: a new text then redraws the pane only, not the page's layout
         self.error = pn.pane.HTML("", css_classes=["pitsim-error"], sizing_mode="stretch_width",
                                   height=40,
@@ -417,7 +418,8 @@ class Explorer:
         if self.player.end != frames - 1:
             self.player.end = frames - 1
         series = v.series()
-        for name, data in (("ghost", v.ghosts()), ("track", {**series, **v.paths()}),
+        self._ghosts["B"] = v.ghosts()
+        for name, data in (("ghost", self._ghosts["B"]), ("track", {**series, **v.paths()}),
                            ("contacts", {**v.contacts(), **v.contact_windows()})):
             self.src["B"][name].data = data
         self._set_ranges(series, self.pinned.series() if self.pinned else None)
@@ -444,9 +446,10 @@ class Explorer:
         """The top view's ranges: every outline and path drawn, 5 % margin, one metre as
         long in x as in y on the screen (the frame's size as the browser last reported it)."""
         runs = [self.view] if self.pinned is None else [self.view, self.pinned]
-        xs = np.concatenate([np.ravel(run.ghosts()["xs"]) for run in runs]
+        ghosts = [self._ghosts[run] for run in ("B", "A")[:len(runs)]]
+        xs = np.concatenate([np.ravel(g["xs"]) for g in ghosts]
                             + [run.paths()[k] for run in runs for k in ("tx", "px")])
-        ys = np.concatenate([np.ravel(run.ghosts()["ys"]) for run in runs]
+        ys = np.concatenate([np.ravel(g["ys"]) for g in ghosts]
                             + [run.paths()[k] for run in runs for k in ("ty", "py")])
         width, height = self._top_frame()
         x_range, y_range = equal_scale_ranges(xs, ys, width / height)
@@ -523,6 +526,7 @@ class Explorer:
         if self.view is None:
             return
         self.pinned = self.view
+        self._ghosts["A"] = self._ghosts["B"]
         self.pinned_overrides = dict(self.run_overrides)
         self.src["A"]["track"].data = {**self.pinned.series(), **self.pinned.paths()}
         self._draw()

@@ -5,12 +5,14 @@ starts it.
     .venv/bin/python benchmarks/bench_app.py                      # 30 changes (~1 min)
     .venv/bin/python benchmarks/bench_app.py --screenshot docs/img/app.png
 
-One change = the lateral clearance set in the browser (the value the control's input box
-sends on Enter) -> the server validates it (pitsim.config.load_scenario), simulates, rebuilds
-the views -> the browser has applied every update and painted a frame after the new index
-appeared. The server-side part alone is measured too, in this process. The machine is shared:
-the load average is printed with the numbers. Results go to stdout; docs/performance.md holds
-a table of them.
+One change = the lateral clearance written into its input box and the box's change event
+dispatched (what Enter does; the clock starts) -> the server validates it
+(pitsim.config.load_scenario), simulates, rebuilds the views -> the page shows the new index
+and every plot has repainted and put its last paint on screen (browser.set_and_time, on the
+browser's clock). Median and p90 over the changes; also the time until the new index is on
+screen and the number of plot repaints per change (7 plots: 7 is each once). The server-side
+part alone is measured too, in this process. The machine is shared: the load average is
+printed with the numbers. Results go to stdout; docs/performance.md holds a table of them.
 """
 
 from __future__ import annotations

@@ -5,12 +5,14 @@ starts it.
     .venv/bin/python benchmarks/bench_app.py                      # 30 changes (~1 min)
     .venv/bin/python benchmarks/bench_app.py --screenshot docs/img/app.png
 
-One change = the lateral clearance set in the browser (the value the control's input box
-sends on Enter) -> the server validates it (pitsim.config.load_scenario), simulates, rebuilds
-the views -> the browser has applied every update and painted a frame after the new index
-appeared. The server-side part alone is measured too, in this process. The machine is shared:
-the load average is printed with the numbers. Results go to stdout; docs/performance.md holds
-a table of them.
+One change = the lateral clearance written into its input box and the box's change event
+dispatched (what Enter does; the clock starts) -> the server validates it
+(pitsim.config.load_scenario), simulates, rebuilds the views -> the page shows the new index
+and every plot has repainted and put its last paint on screen (browser.set_and_time, on the
+browser's clock). Median and p90 over the changes; also the time until the new index is on
+screen and the number of plot repaints per change (7 plots: 7 is each once). The server-side
+part alone is measured too, in this process. The machine is shared: the load average is
+printed with the numbers. Results go to stdout; docs/performance.md holds a table of them.
 """
 
 from __future__ import annotations
@@ -39,20 +41,22 @@ def server_side(n: int) -> list[float]:
     return times
 
 
-def in_browser(url: str, n: int) -> list[float]:
+def in_browser(url: str, n: int) -> list[dict]:
+    """n changes of the lateral clearance, each timed by browser.set_and_time."""
     with browser.chrome() as driver:
         browser.open_page(driver, url)
         time.sleep(2)
         for value in (0.61, 0.79):  # the first changes of a session warm Panel and Bokeh
             browser.set_and_time(driver, "lateral_clearance", value)
-        times = []
+        changes = []
         for k in range(n):
             value = VALUES[k % len(VALUES)] + 1e-3 * (k % 2)
             if value == 0.8:
                 value = 0.8001
-            times.append(browser.set_and_time(driver, "lateral_clearance", value))
-            time.sleep(0.2)
-        return times
+            changes.append(browser.set_and_time(driver, "lateral_clearance", value))
+        if any(c["ms"] < 0 for c in changes):
+            raise SystemExit("a change did not reach the page within 10 s")
+        return changes
 
 
 def screenshot(url: str, path: Path) -> None:
@@ -100,8 +104,11 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(summary("server side (validate, simulate, views)", server_side(args.n)))
     with browser.running_app() as (url, _):
-        times = in_browser(url, args.n)
-        print(summary("change -> updated page (Chromium)", times))
+        changes = in_browser(url, args.n)
+        print(summary("change -> updated page (Chromium)", [c["ms"] for c in changes]))
+        print(summary("change -> new index on screen", [c["index_ms"] for c in changes]))
+        print(f"plot repaints per change: {statistics.median(c['paints'] for c in changes):g} "
+              f"(median) on {statistics.median(c['plots'] for c in changes):g} plots")
         print(f"load average after: {os.getloadavg()[0]:.2f}")
         if args.screenshot:
             screenshot(url, args.screenshot)

@@ -203,8 +203,9 @@ def test_statistics_and_summaries_hold_only_finite_numbers(tmp_path):
 def test_physics_failure_and_invalid_physics_exit_codes(tmp_path):
     result = invoke("run", "--set", "max_time_to_contact=0.05", "--out", tmp_path, "--quiet")
     one_clear_line(result, cli.NO_RESULT, "never reached the target")
+    # the paper's body-axis tire force (kept in paper_literal) speeds the pursuer up
     result = invoke("run", "--set", "speed=5", "--set", "duration_after_contact=10",
-                    "--out", tmp_path, "--quiet")
+                    "--set", "collision_model=paper_literal", "--out", tmp_path, "--quiet")
     assert result.exit_code == cli.INVALID_PHYSICS
     assert "energy_gained_without_power" in result.output
     summary = json.loads((tmp_path / "summary.json").read_text())

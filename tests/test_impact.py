@@ -3,21 +3,28 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import root
 
 from pitsim.core.impact import (
+    BRANCH_ENERGY_LIMITED,
+    BRANCH_SEPARATING,
+    BRANCH_SLIDING,
     CONSISTENT,
     LINEAR_INCREMENT,
     PAPER_LITERAL,
+    RATIO_COULOMB,
     SATURATED,
     compliant_contact_gains,
     compliant_damping_ratio,
     contact_levers,
     contact_relative_velocity,
+    contact_work,
     half_sine_force,
     solve_impact,
+    solve_impact_ratio,
     window_residual,
 )
 from pitsim.core.tires import SLIP_BOUNDED
@@ -240,8 +247,9 @@ def test_restitution_ratio_and_action_reaction_hold_at_any_duration(
     options = ModelOptions(0.8, SLIP_BOUNDED, model, tire_law)
     e, mu = c["e"], c["mu"]
     steering = (0.0, 0.0, 0.15, 0.17)
-    res = solve_impact(target, pursuer, g, ImpactCoefficients(e, mu, duration), steering,
-                       sedan_params, sedan_params, options)
+    res, _, _, branch = solve_impact_ratio(target, pursuer, g, ImpactCoefficients(e, mu, duration),
+                                           RATIO_COULOMB, steering, sedan_params, sedan_params,
+                                           options)
     assert res.converged and res.residual < 1e-10
     theta2_post = g.theta2
     if model == CONSISTENT:
@@ -253,13 +261,17 @@ def test_restitution_ratio_and_action_reaction_hold_at_any_duration(
         (res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
         (res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate),
         g, theta2_post, *levers)
-    assert abs(post + e * pre) < 1e-9  # [m/s], Eq. 11
     pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
     pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
-    if duration == 0.0:  # with Delta t > 0 the window's tire forces may separate the cars
-        assert pn > 0  # faster than e v_n and Eq. 11 then asks for a pull (docs/design.md)
-    if model == CONSISTENT and duration == 0.0:  # Brach: sticking or energy-limited ratio
-        assert abs(pt) <= mu * abs(pn) + 1e-6  # [N s]
+    if branch == BRANCH_SEPARATING:  # complementarity: the tires part the cars faster than
+        assert model == CONSISTENT and duration > 0  # e v_n, so no contact impulse
+        assert pn == pt == 0.0 and post + e * pre > 0  # [m/s]
+        return
+    assert abs(post + e * pre) < 1e-9  # [m/s], Eq. 11
+    if model == CONSISTENT:  # a contact only pushes
+        assert pn > 0
+    if model == CONSISTENT and (duration == 0.0 or branch == BRANCH_ENERGY_LIMITED):
+        assert abs(pt) <= mu * abs(pn) + 1e-6  # [N s] Brach: sticking or energy-limited
     else:
         assert abs(abs(pt) - mu * abs(pn)) < 1e-6  # [N s], Eq. 12
     reaction = rot(g.theta2, res.pursuer_impulse_x, res.pursuer_impulse_y)
@@ -304,6 +316,91 @@ def test_tangential_impulse_opposes_sliding(sedan_params):
                            (0.0, 0.0, 0.0, 0.0), sedan_params, sedan_params, OPTIONS)
         pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
         assert pt * slide < 0
+
+
+def _window_case(c, duration, steer_pursuer, params, options=OPTIONS):
+    target, pursuer, g, normal = pit_case(c)
+    steering = (0.0, 0.0, steer_pursuer, steer_pursuer)
+    res, _, used, branch = solve_impact_ratio(target, pursuer, g,
+                                              ImpactCoefficients(c["e"], c["mu"], duration),
+                                              RATIO_COULOMB, steering, params, params, options)
+    x = np.array(res[:12])
+    work = contact_work(x, target, pursuer, g, duration, params, params,
+                        options.collision_model)
+    pn = res.impulse_x * math.cos(g.gamma) + res.impulse_y * math.sin(g.gamma)
+    return target, pursuer, g, normal, res, branch, work, pn
+
+
+@given(any_impact, st.floats(0.0, 0.2), st.floats(-0.6, 0.6))
+def test_the_contact_never_creates_energy_and_never_pulls(sedan_params, c, duration, steer):
+    """Issue 10: over a window (and in the impulsive limit) the contact impulse only pushes
+    (Pn >= 0; Pn = Pt = 0 when the tires alone part the cars) and does no positive work on
+    the relative motion of the contact points, W_c = Pn (u_n + U_n)/2 + Pt (u_t + U_t)/2 <= 0.
+    The bounded balance is the contact's own work; the tires' work over the window is not
+    bounded (the steering may make it either sign). Tolerance: 1e-6 of the kinetic energy."""
+    _, _, _, normal, res, branch, work, pn = _window_case(c, duration, steer, sedan_params)
+    if normal > -0.05:
+        return
+    assert res.converged
+    assert pn >= 0.0  # [N s]
+    before = kinetic_energy(sedan_params, c["v1x"], c["v1y"], c["r1"], 0.0)
+    assert work <= 1e-6 * before  # [J]
+    if branch == BRANCH_SEPARATING:
+        assert res.impulse_x == res.impulse_y == 0.0
+
+
+@given(any_impact)
+def test_contact_work_is_the_kinetic_energy_change_in_the_impulsive_limit(sedan_params, c):
+    """dT = P . (u + u')/2 for rigid bodies: with Delta t = 0 the contact work W_c bounded over
+    a window is exactly the pair's kinetic energy change bounded in the impulsive limit."""
+    target, pursuer, _, normal, res, _, work, _ = _window_case(c, 0.0, 0.0, sedan_params)
+    if normal > -0.05:
+        return
+    before, after = energy_before_after(sedan_params, target, pursuer, res)
+    assert work == pytest.approx(after - before, rel=1e-6, abs=1e-6)  # [J]
+
+
+def test_the_energy_bound_of_the_window_is_reached_from_above(sedan_params):
+    """An eccentric oblique hit at e = 0.97 over a 0.1 s window: the full Pt = mu Pn would make
+    the contact do positive work; the ratio is lowered to the bound, where W_c = 0, and the
+    contact still slides with |Pt| < mu Pn (Brach 1989, applied to the window's impulse)."""
+    c = {"v1x": 33.0865, "v1y": -0.3337, "r1": -0.1593, "v2x": 34.1658, "v2y": 0.3666,
+         "r2": 0.0929, "x1": -1.6009, "x2": 1.7502, "gamma_deg": 68.105, "theta2_deg": 12.595,
+         "e": 0.9658, "mu": 0.2603}
+    target, pursuer, g, _, res, branch, work, pn = _window_case(c, 0.1, 0.0, sedan_params)
+    full = _window_case({**c, "e": 0.0}, 0.1, 0.0, sedan_params)
+    assert full[5] == BRANCH_SLIDING  # at e = 0 the full ratio does no positive work
+    assert res.converged and branch == BRANCH_ENERGY_LIMITED
+    assert abs(work) < 1.0  # [J] at the bound (bisection to 1e-10 of the ratio)
+    pt = -res.impulse_x * math.sin(g.gamma) + res.impulse_y * math.cos(g.gamma)
+    assert pn > 0 and 0 < abs(pt) < c["mu"] * pn
+
+
+def test_a_grazing_window_whose_tires_part_the_cars_has_no_contact_impulse(sedan_params):
+    """The pursuer closing at 0.12-0.32 m/s and steering away by 0.5-0.6 rad: within 0.1 s its
+    tires alone part the cars faster than e v_n, where the printed restitution law would need a
+    pulling impulse. Complementarity: Pn = Pt = 0, and the cars move on their tires alone (the
+    window of zero impulse, vehicle_window)."""
+    for v2y, steer in ((-0.3, -0.5), (-0.5, -0.6)):
+        c = {"v1x": 17.88, "v1y": 0.0, "r1": 0.0, "v2x": 17.88, "v2y": v2y, "r2": 0.0,
+             "x1": -2.557, "x2": 1.833, "gamma_deg": 90.0, "theta2_deg": 2.0, "e": 0.45,
+             "mu": 0.12}
+        target, pursuer, g, normal, res, branch, work, pn = _window_case(c, 0.1, steer,
+                                                                         sedan_params)
+        assert normal < -0.1  # [m/s] closing at the contact
+        assert branch == BRANCH_SEPARATING and pn == 0.0 and work == 0.0
+        alone, ok = vehicle_window(pursuer, steer, 0.1, sedan_params, OPTIONS)
+        assert ok
+        np.testing.assert_allclose(alone, [res.pursuer_vx, res.pursuer_vy,
+                                           res.pursuer_yaw_rate, res.pursuer_roll_rate],
+                                   atol=1e-9)  # [m/s, rad/s]
+        solved = res.pursuer_vx, res.pursuer_vy, res.pursuer_yaw_rate, res.pursuer_roll_rate
+        post, _ = contact_relative_velocity(
+            (res.target_vx, res.target_vy, res.target_yaw_rate, res.target_roll_rate),
+            solved, g, g.theta2 + 0.05 * (pursuer.yaw_rate + res.pursuer_yaw_rate
+                                          - target.yaw_rate - res.target_yaw_rate),
+            *contact_levers(g, sedan_params, sedan_params, CONSISTENT))
+        assert post > -0.45 * normal  # [m/s] separating faster than e v_n
 
 
 def vehicle_window(pre, steer, duration, params, options):
@@ -372,11 +469,15 @@ def test_half_sine_force_integrates_to_the_impulse():
     assert abs(force.max() - math.pi * impulse / (2 * duration)) < 1e-6  # peak [N]
 
 
-@given(st.floats(0.14, 1.0), st.floats(0.01, 0.2), st.floats(200, 2000))
+@given(st.floats(0.0, 1.0), st.floats(0.01, 0.2), st.floats(200, 2000))
 def test_compliant_contact_reproduces_restitution_and_duration(e, duration, m_eff):
     """An isolated compliant contact (no-pull spring-dashpot) lasts ``duration`` and ends with
-    restitution ``e``: integrate it finely and compare."""
+    restitution ``e``, or exp(-2) = 0.135 for e below it (the critically damped limit, the
+    least elastic no-pull dashpot): integrate it finely and compare. (For e < 0.135 the gains
+    were 0/0 = 0: a contact without stiffness, through which the cars passed, issue 10.)"""
     k, c = compliant_contact_gains(m_eff, compliant_damping_ratio(e), duration)
+    assert k > 0 and c > 0
+    e = max(e, math.exp(-2.0))
     dt = duration / 200000
     x, v, t = 0.0, 1.0, 0.0  # penetration [m], its rate [m/s], time [s]
     while True:

@@ -31,21 +31,22 @@ def steady_turn(params, wheel_angle_deg=20.0):
 @pytest.mark.parametrize("vehicle", ["big_sedan", "suv"])
 def test_steady_turn_load_transfer_equals_the_roll_plane_closed_form(vehicle):
     """At steady state (Eq. 6 with p = dp = 0): K_s phi = m_R h K_s a_y / (K_s - m_R g h)
-    and F_yf + F_yr = M a_y, so LTR = 2 a_y (m_R h K_s / (K_s - m_R g h) + M h_RA) / (M g T),
-    h_RA = h_CG - m_R h / M. (The car coasts, dvx = vy r, so the turn is steady to about
-    1e-4: a_y is taken from the tire forces and checked against vx r.)"""
+    and F_y = M a_y (the tires' lateral force, F_yf cos delta + F_yr), so
+    LTR = 2 a_y (m_R h K_s / (K_s - m_R g h) + M h_RA) / (M g T), h_RA = h_CG - m_R h / M.
+    (The car coasts, dvx = vy r + F_x / M, so the turn is steady to about 1e-3: a_y is taken
+    from the tire forces and checked against vx r.)"""
     params = load_vehicle(vehicle).params()
     state, steer = steady_turn(params)
     mass = params.mass_rolling + params.mass_nonrolling
     mrh = params.mass_rolling * params.roll_arm
-    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
-    a_y = (front + rear) / mass
+    _, lateral, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
+    a_y = lateral / mass
     assert 2.0 < a_y < 0.7 * 0.8 * GRAVITY  # a linear-range turn [m/s^2]
     assert a_y == pytest.approx(state.vx * state.yaw_rate, rel=1e-3)
     roll_axis = params.cg_height - mrh / mass
     expected = 2 * a_y * (mrh * params.roll_stiffness / (params.roll_stiffness - mrh * GRAVITY)
                           + mass * roll_axis) / (mass * GRAVITY * params.track_width)
-    ltr = load_transfer_ratio(state.roll_angle, state.roll_rate, front + rear, params)
+    ltr = load_transfer_ratio(state.roll_angle, state.roll_rate, lateral, params)
     assert ltr == pytest.approx(expected, rel=1e-4)
     assert ltr > 0  # a left turn loads the right wheels
 
@@ -55,10 +56,10 @@ def test_rigid_suspension_gives_the_static_stability_factor_limit():
     vehicle = load_vehicle("suv")
     params = vehicle.params()._replace(roll_stiffness=1e9, roll_damping=1e6)
     state, steer = steady_turn(params)
-    front, rear, _, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
+    _, lateral, _ = tire_forces(state, steer, NO_BRAKING, 0.0, params, 0.8, 0)
     mass = params.mass_rolling + params.mass_nonrolling
-    a_y = (front + rear) / mass
-    ltr = load_transfer_ratio(state.roll_angle, state.roll_rate, front + rear, params)
+    a_y = lateral / mass
+    ltr = load_transfer_ratio(state.roll_angle, state.roll_rate, lateral, params)
     ssf = static_stability_factor("suv")
     assert ssf == pytest.approx(1.49 / 1.40)
     assert ltr == pytest.approx(a_y / (GRAVITY * ssf), rel=1e-4)

@@ -35,7 +35,7 @@ def test_a_closing_speed_raises_the_first_impact_index(nominal):
     mm/s more, and through the friction impulse mu Pn: against the sliding of the contact
     points (Erratum h), it drags the target backwards when the pursuer is slower and forwards
     once the pursuer's corner slides forward along the target's side. Hence |index| rises by
-    only 0.3 deg/s (66.0 -> 66.3, +0.5 %) at +3 m/s, and by 0.4 deg/s per m/s beyond the
+    only 1.5 deg/s (65.5 -> 66.9, +2.2 %) at +3 m/s, and by 0.7 deg/s per m/s beyond the
     sign change of the friction (docs/design.md)."""
     fast = simulate(Scenario(pursuer_speed=nominal.scenario.speed + 3.0,
                              duration_after_contact=0.3))
@@ -45,7 +45,7 @@ def test_a_closing_speed_raises_the_first_impact_index(nominal):
     assert ref.impulse_x < 0 < first.impulse_x  # the friction impulse reverses [N s]
     gain = math.degrees(abs(fast.metrics.yaw_rate_index_rad_s)
                         - abs(nominal.metrics.yaw_rate_index_rad_s))
-    assert 0.1 < gain < 1.0  # [deg/s]
+    assert 0.5 < gain < 2.5  # [deg/s]
     faster = simulate(Scenario(pursuer_speed=nominal.scenario.speed + 4.0,
                                duration_after_contact=0.3))
     assert abs(faster.metrics.yaw_rate_index_rad_s) > abs(fast.metrics.yaw_rate_index_rad_s)
@@ -71,7 +71,7 @@ def test_a_braking_pursuer_never_runs_into_the_target_again(case):
 
 def test_releasing_at_speed_hits_again_late():
     """The first version of the ESC study: the pursuer releases its steering at 50 mph and
-    runs into the target again more than 1 s after the hit (three of the four cases)."""
+    runs into the target again more than 1 s after the hit (two of the four cases)."""
     late = 0
     for severity, esc in ESC_CASES:
         result = simulate(esc_scenario(severity, esc, pursuer="release"))
@@ -79,17 +79,18 @@ def test_releasing_at_speed_hits_again_late():
         late += warning is not None
         if warning:
             assert "re-contact" in warning and f"{severity} {esc}" in warning
-    assert late == 3
+    assert late == 2
 
 
 def test_brake_decelerates_with_abs_and_evade_ends_farther_than_release(nominal):
     """The braking pursuer decelerates at about the ABS share of mu_R g (0.8 x 0.8 g =
     6.3 m/s^2, the loads estimated from the ABS's own deceleration); evade brakes the same and
-    ends farther from the target than release (which stays beside it at speed)."""
+    ends farther from the target than release (which stays beside it at speed): 17.5 against
+    16.9 m after 3 s."""
     released = simulate(Scenario(pursuer_after_contact="release"))
     evade = simulate(Scenario(pursuer_after_contact="evade"))
     braked = simulate(Scenario(pursuer_after_contact="brake"))
-    assert _distance_at_end(evade) > _distance_at_end(released) + 1.0  # [m]
+    assert _distance_at_end(evade) > _distance_at_end(released) + 0.3  # [m]
     t0 = braked.contacts[0].time + braked.scenario.pursuer_reaction_delay + 0.3
     window = (braked.time > t0) & (braked.time < t0 + 0.5)
     speed = np.hypot(braked.pursuer.vx, braked.pursuer.vy)[window]
@@ -278,7 +279,7 @@ def test_run_help_lists_the_new_keys_and_a_late_recontact_warns_once(tmp_path):
         lines = [line for line in proc.stderr.splitlines() if "warning" in line]
         assert len(lines) == (1 if warned else 0), proc.stderr
         if warned:
-            assert "15.55, 16.88 s" in lines[0]
+            assert "15.49, 16.16, 16.28 s" in lines[0]
 
 
 def test_the_example_with_tables_runs():

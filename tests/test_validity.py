@@ -15,6 +15,8 @@ from hypothesis import strategies as st
 from pitsim import Scenario, simulate
 from pitsim.config import ConfigError, _unit_of, load_vehicle
 from pitsim.core import measures
+from pitsim.core.impact import CONSISTENT, contact_levers, contact_relative_velocity
+from pitsim.core.types import ContactGeometry
 from pitsim.metrics import Metrics, invalid_reasons
 from pitsim.simulation import simulate_batch
 from pitsim.units import from_si
@@ -28,28 +30,82 @@ def test_the_nominal_case_is_valid_and_loses_energy_at_the_impact():
     assert m.energy_gain_after_impact_J <= measures.ENERGY_TOLERANCE_ABS  # tires dissipate
 
 
-def test_energy_created_at_the_first_impact_is_flagged():
-    # issue 10: the pair's kinetic energy goes from 181 J to 1 737 J across the impact
-    m = simulate(Scenario(speed=0.305, lateral_clearance=2.381, tangential_ratio=0.784,
-                          collision_duration=0.38, pursuer_impact_offset=0.286)).metrics
-    assert m.impact_energy_gain_J == pytest.approx(1737 - 181, abs=5.0)  # [J]
-    assert "energy_created_at_impact" in m.invalid_reasons and not m.valid
+ISSUE_ENERGY = {"speed": 0.305, "lateral_clearance": 2.381, "tangential_ratio": 0.784,
+                "collision_duration": 0.38, "pursuer_impact_offset": 0.286}
+ISSUE_PULL = {"steering_rate": 1780, "collision_duration": 0.441,
+              "pursuer_after_contact": "release"}
 
 
-def test_a_pulling_impulse_is_flagged():
-    # issue 10: Pn = -3 255 N s
-    m = simulate(Scenario(steering_rate=1780, collision_duration=0.441,
-                          pursuer_after_contact="release")).metrics
-    assert m.min_normal_impulse_N_s == pytest.approx(-3255, abs=2.0)  # [N s]
-    assert "pulling_impulse" in m.invalid_reasons
+def test_the_window_that_created_energy_is_outside_its_range(tmp_path):
+    """issue 10: the pair's kinetic energy went from 181 J to 1 737 J across this impact. At
+    0.305 m/s a 0.38 s window lets the tires change the speed by mu_R g dt = 2.98 m/s, ten
+    times the speed itself: the trapezoid rule of Eqs. 7-10 does not hold there (docs/design.md,
+    "Where the collision window is valid"). The input is refused with one line naming the key
+    and its range (exit 2)."""
+    from typer.testing import CliRunner
+
+    from pitsim import cli
+    args = [a for k, v in ISSUE_ENERGY.items() for a in ("--set", f"{k}={v}")]
+    result = CliRunner().invoke(cli.app, ["run", *args, "--out", str(tmp_path), "--quiet"])
+    assert result.exit_code == cli.BAD_INPUT
+    errors = [line for line in result.output.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and "collision_duration = 0.38 s" in errors[0]
+    assert "up to 0.00972 s" in errors[0]  # 0.25 x 0.305 m/s / (0.8 g)
+    assert "Traceback" not in result.output
 
 
-def test_speed_gained_without_an_engine_is_flagged():
-    # issue 10: the pursuer goes from 5.0 to 7.9 m/s with no drive force at all
+def test_a_window_at_its_longest_creates_no_energy_at_the_impact():
+    """The same contact with the longest window allowed at 3 m/s (0.0956 s): the contact
+    impulse does no positive work, and the pair loses energy across the impact."""
+    longest = 0.25 * 3.0 / (0.8 * 9.80665)  # [s]
+    m = simulate(Scenario(**{**ISSUE_ENERGY, "speed": 3.0,
+                             "collision_duration": longest})).metrics
+    assert m.impact_energy_gain_J < 0  # [J]
+    assert m.min_normal_impulse_N_s > 0  # [N s]
+
+
+def test_the_pulling_impulse_is_gone():
+    """issue 10: this run's first impulse pulled (Pn = -3 255 N s): the window's unsaturated
+    linear tire increment passed 117 kN at the pursuer's front axle (the steering turns 49 deg
+    within the 0.441 s), and the restitution law then needed a pull. With the increment within
+    the friction limit and complementarity on Pn, every impulse pushes and the impact loses
+    energy."""
+    m = simulate(Scenario(**ISSUE_PULL)).metrics
+    assert m.min_normal_impulse_N_s >= 0  # [N s]
+    assert m.impact_energy_gain_J < 0  # [J]
+    assert "pulling_impulse" not in m.invalid_reasons
+    assert "energy_created_at_impact" not in m.invalid_reasons
+
+
+def _max_speed_after_contact(result, car):
+    """The largest CG speed [m/s] of a car from the end of the first impact window on."""
+    track = getattr(result, car)
+    first = result.contacts[0]
+    after = result.time >= first.time + first.duration
+    return np.hypot(track.vx, track.vy)[after].max()
+
+
+def test_no_speed_is_gained_without_an_engine():
+    """issue 10: `pitsim run --set speed=5 --set duration_after_contact=10` took the pursuer
+    from 5.0 to 7.9 m/s with no drive force at all: the front axle force stayed along the body
+    y axis at the large steering angles after contact and did work on the car. Along the
+    wheel's axis (the consistent model) no car is ever faster than at the start (the
+    pre-impact bicycle model holds vx, so sqrt(vx^2 + vy^2) is 5.04 m/s just before the
+    contact: 0.05 m/s of tolerance)."""
     result = simulate(Scenario(speed=5, duration_after_contact=10))
-    after = result.time >= result.metrics.last_contact_end_s
-    speed = np.hypot(result.pursuer.vx, result.pursuer.vy)[after]
-    assert speed.max() == pytest.approx(7.9, abs=0.1)  # [m/s]
+    for car in ("target", "pursuer"):
+        assert _max_speed_after_contact(result, car) <= 5.0 + 0.05  # [m/s]
+    m = result.metrics
+    assert m.valid and m.energy_gain_after_impact_J <= measures.energy_tolerance(
+        m.impact_kinetic_energy_J)
+
+
+def test_speed_gained_in_the_paper_literal_model_is_flagged():
+    """The paper's body-axis tire force (collision_model = 'paper_literal', kept as printed)
+    still takes the pursuer from 5.0 to 7.9 m/s, and the run says so."""
+    result = simulate(Scenario(speed=5, duration_after_contact=10,
+                               collision_model="paper_literal"))
+    assert _max_speed_after_contact(result, "pursuer") == pytest.approx(7.9, abs=0.1)  # [m/s]
     m = result.metrics
     assert "energy_gained_without_power" in m.invalid_reasons
     # the pursuer's own kinetic energy gain bounds the pair's from above (the target slows)
@@ -84,7 +140,7 @@ def test_reasons_text():
     assert invalid_reasons(0) == ""
     assert invalid_reasons(measures.INVALID_PULLING | measures.INVALID_ROLL) == \
         "pulling_impulse; roll_beyond_linear_model"
-    assert {bit for bit, _ in measures.VALIDITY_REASONS} == {1, 2, 4, 8, 16}
+    assert {bit for bit, _ in measures.VALIDITY_REASONS} == {1, 2, 4, 8, 16, 32}
 
 
 # --- the property over the whole accepted input space --------------------------------------
@@ -157,6 +213,43 @@ def scenarios(draw, full_range: bool):
         return None
 
 
+SPEED_TOLERANCE = 0.05  # [m/s]
+MOTION = ("vx", "vy", "yaw_rate", "roll_rate")
+
+
+def _check_run(result, window_flagged):
+    """What the batch's metrics do not show: without an engine no car is ever faster after
+    the first contact than before it, beyond what the contact impulses can give it
+    (sum |P| / M); and a flagged collision window did turn or slide beyond its limits."""
+    first = result.contacts[0]
+    if window_flagged:
+        turn = 0.5 * first.duration * (first.pursuer_pre_yaw_rate + first.pursuer_post_yaw_rate
+                                       - first.target_pre_yaw_rate - first.target_post_yaw_rate)
+        g = ContactGeometry(first.target_point_x, first.target_point_y, first.target_point_z,
+                            first.pursuer_point_x, first.pursuer_point_y,
+                            first.pursuer_point_z, first.gamma, first.theta2)
+        levers = contact_levers(g, result.target_vehicle.params(),
+                                result.pursuer_vehicle.params(), CONSISTENT)
+        slide = [contact_relative_velocity(
+            [getattr(first, f"target_{when}_{q}") for q in MOTION],
+            [getattr(first, f"pursuer_{when}_{q}") for q in MOTION], g, theta2, *levers)[1]
+            for when, theta2 in (("pre", g.theta2), ("post", g.theta2 + turn))]
+        slid = 0.5 * first.duration * abs(sum(slide))  # [m]
+        assert abs(turn) > measures.WINDOW_TURN_LIMIT or slid > measures.WINDOW_SLIDE_LIMIT
+        return
+    after = result.time >= first.time + first.duration
+    for car, vehicle, pre, impulse in (
+            ("target", result.target_vehicle, (first.target_pre_vx, first.target_pre_vy),
+             [np.hypot(c.impulse_x, c.impulse_y) for c in result.contacts]),
+            ("pursuer", result.pursuer_vehicle, (first.pursuer_pre_vx, first.pursuer_pre_vy),
+             [np.hypot(c.pursuer_impulse_x, c.pursuer_impulse_y) for c in result.contacts])):
+        track = getattr(result, car)
+        speed = np.hypot(track.vx, track.vy)
+        reference = max(speed[0], np.hypot(*pre))
+        bound = reference + sum(impulse) / vehicle.mass + SPEED_TOLERANCE
+        assert speed[after].max() <= bound, (car, speed[after].max(), reference)
+
+
 def _check_property(scenario):
     if scenario is None:
         event("rejected by a rule across keys")
@@ -182,15 +275,18 @@ def _check_property(scenario):
     crushed = m.max_overlap_m > measures.CRUSH_LIMIT
     rolled = m.max_roll_angle_rad > measures.ROLL_ANGLE_LIMIT or \
         m.peak_load_transfer > measures.LOAD_TRANSFER_LIMIT
+    reasons = set(filter(None, m.invalid_reasons.split("; ")))
+    window = "collision_window_out_of_range" in reasons
+    if window or (m.valid and scenario.target_throttle == 0):
+        _check_run(simulate(scenario), window)
     flagged = {"energy_created_at_impact": created, "energy_gained_without_power": gained,
                "pulling_impulse": pulled, "overlap_beyond_crush_limit": crushed,
-               "roll_beyond_linear_model": rolled}
+               "roll_beyond_linear_model": rolled, "collision_window_out_of_range": window}
     # valid: no energy created at an impact, Pn >= 0, no energy gained without an engine,
     # overlap within the crush limit, roll within the linear model; else the reasons name
     # exactly the checks that failed
     assert m.valid == (not any(flagged.values()))
-    assert set(filter(None, m.invalid_reasons.split("; "))) == \
-        {reason for reason, failed in flagged.items() if failed}
+    assert reasons == {reason for reason, failed in flagged.items() if failed}
     assert all(math.isfinite(v) for v in (m.peak_j_m_s, m.max_overlap_m, m.validity))
 
 

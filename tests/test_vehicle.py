@@ -8,9 +8,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import root
 
+from pitsim.config import load_vehicle
 from pitsim.core.control import ramp_steering
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER, saturated_linear_force, slip_angle
-from pitsim.core.types import GRAVITY, NO_BRAKING, VehicleState
+from pitsim.core.types import CONSISTENT, GRAVITY, NO_BRAKING, PAPER_LITERAL, VehicleState
 from pitsim.core.vehicle import (
     _solve_roll_yaw_mass_matrix,
     axle_forces,
@@ -18,6 +19,8 @@ from pitsim.core.vehicle import (
     four_dof_derivatives,
     quasi_static_roll,
     steady_state_sideslip_weight,
+    tire_forces,
+    wheel_forces_in_body,
 )
 
 
@@ -64,9 +67,12 @@ def test_mass_matrix_solve_matches_numpy(sedan_params):
             np.linalg.solve(matrix, rhs), rtol=1e-12)
 
 
-def bicycle_steady_state(params, vx, steer, road_friction=10.0):
+def bicycle_steady_state(params, vx, steer, road_friction=10.0, model=PAPER_LITERAL):
+    """Steady (vy, r) of the bicycle model; PAPER_LITERAL (body axes) is the textbook linear
+    model of the closed forms below."""
     def f(z):
-        return bicycle_derivatives(vx, z[0], z[1], steer, params, road_friction, SLIP_PAPER)
+        return bicycle_derivatives(vx, z[0], z[1], steer, params, road_friction, SLIP_PAPER,
+                                   model)
     sol = root(f, [0.0, 0.1], tol=1e-12)
     assert np.max(np.abs(f(sol.x))) < 1e-10  # [m/s^2, rad/s^2]
     return sol.x
@@ -85,6 +91,53 @@ def test_bicycle_steady_state_yaw_gain(sedan_params, vx):
     assert r / steer == pytest.approx(vx / (wheelbase + k * vx * vx), rel=1e-9)
 
 
+@pytest.mark.parametrize("steer_deg", [0.5, 5.0, 20.0])
+def test_wheel_axes_turn_the_front_cornering_stiffness_by_cos_delta(sedan_params, steer_deg):
+    """Along the wheel's y axis F_yf acts on the body's lateral and yaw equations as
+    F_yf cos delta: the CONSISTENT bicycle turn is exactly the body-axis (paper) turn of a car
+    with front cornering stiffness C_f cos delta (linear range, Eqs. 4-5)."""
+    p = sedan_params
+    steer = math.radians(steer_deg)
+    vy, r = bicycle_steady_state(p, 10.0, steer, model=CONSISTENT)
+    scaled = p._replace(cornering_front=p.cornering_front * math.cos(steer))
+    vy_paper, r_paper = bicycle_steady_state(scaled, 10.0, steer, model=PAPER_LITERAL)
+    assert vy == pytest.approx(vy_paper, rel=1e-9, abs=1e-12)  # [m/s]
+    assert r == pytest.approx(r_paper, rel=1e-9)  # [rad/s]
+
+
+def _tire_power(params, state, steer, pressures, model):
+    """Power [W] of the road's forces on the body: F_x vx + F_y vy + M_z r (Eqs. 3-5)."""
+    fx, fy, mz = tire_forces(state, steer, pressures, 0.0, params, 0.8, SLIP_BOUNDED, model)
+    return fx * state.vx + fy * state.vy + mz * state.yaw_rate
+
+
+@given(st.floats(-40, 40), st.floats(-20, 20), st.floats(-3, 3), st.floats(-0.6, 0.6),
+       st.floats(0.0, 8e6))
+def test_tire_forces_along_the_wheel_axes_never_do_positive_work(u, v, r, steer, pressure):
+    """Each lateral force acts along its wheel's y axis against the wheel's sideways sliding
+    (bounded slip), each brake force along its wheel's x axis against its rolling: the power
+    of the road's forces on the body is never positive, tires cannot speed a car up (issue
+    10). Tolerance: round-off of forces ~1e4 N times speeds ~40 m/s."""
+    params = load_vehicle("big_sedan").params()
+    state = VehicleState(0, 0, 0, u, v, r, 0.0, 0.0)
+    for pressures in (NO_BRAKING, (pressure,) * 4):
+        assert _tire_power(params, state, steer, pressures, CONSISTENT) <= 1e-6  # [W]
+
+
+def test_body_axis_tire_force_does_work_at_large_steering(sedan_params):
+    """The paper's body-axis form (PAPER_LITERAL): at 5 m/s with the front axle sliding
+    sideways at 0.5 m/s and the wheels turned 0.5 rad, F_yf (> 0, against the wheel's sliding)
+    along body y pushes the body the way it slides: positive power, the pursuer's 5.0 -> 7.9
+    m/s of issue 10. Along the wheel's axis the same force brakes the car."""
+    state = VehicleState(0, 0, 0, 5.0, 0.5, 0.0, 0.0, 0.0)
+    assert _tire_power(sedan_params, state, 0.5, NO_BRAKING, PAPER_LITERAL) > 1e3  # [W]
+    assert _tire_power(sedan_params, state, 0.5, NO_BRAKING, CONSISTENT) < -1e3
+    fx, fy, mz = wheel_forces_in_body(1000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, sedan_params,
+                                      CONSISTENT)
+    assert (fx, fy) == pytest.approx((-1000 * math.sin(0.5), 1000 * math.cos(0.5)))  # [N]
+    assert mz == pytest.approx(sedan_params.a * 1000 * math.cos(0.5))  # [N m]
+
+
 @pytest.mark.parametrize("vx", [5.0, 17.88, 31.3])
 def test_sideslip_weight_is_the_steady_state_ratio(sedan_params, vx):
     """W(vx) of Eq. 16 is vy / r of the steady-state linear bicycle model."""
@@ -97,12 +150,12 @@ def test_four_dof_steady_turn_is_the_bicycle_turn_with_quasi_static_roll(sedan_p
     reduce to the bicycle model: same vy and r, roll angle m_R h a_y / (K_s - m_R g h)."""
     p = sedan_params
     vx, steer = 17.88, math.radians(1.0)
-    vy, r = bicycle_steady_state(p, vx, steer, road_friction=0.8)
+    vy, r = bicycle_steady_state(p, vx, steer, road_friction=0.8, model=CONSISTENT)
 
     def f(z):
         d = four_dof_derivatives(VehicleState(0, 0, 0, vx, z[0], z[1], 0.0, z[2]), steer,
                                      NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p,
-                                     0.8, SLIP_PAPER)
+                                     0.8, SLIP_PAPER, CONSISTENT)
         return [d.vy, d.yaw_rate, d.roll_rate]
 
     sol = root(f, [0.0, 0.1, 0.0], tol=1e-12)

@@ -361,6 +361,10 @@ MIN_SPEED = 0.1  # [m/s] the tire slip of Eq. 4 divides by vx: at rest it has no
 MIN_TIME_STEP = 1e-5  # [s] finer adds only round-off (docs/design.md, "Numerics")
 MIN_CONTACT_DURATION = 1e-3  # [s] collision and recontact windows: 0 or at least this
 MAX_STEPS = 2_000_000  # integration steps a run may take (its arrays are allocated up front)
+# the collision window (Eqs. 7-14) integrates the tire forces by the trapezoid rule: valid while
+# the tires change a car's speed little within it, mu_R g Delta t <= this share of the slower
+# car's speed (docs/design.md, "Where the collision window is valid")
+WINDOW_TIRE_SHARE = 0.25
 
 
 class Scenario(_Model):
@@ -403,7 +407,7 @@ class Scenario(_Model):
     pursuer_evade_angle: quantity("deg", "rad") = Field(math.radians(90), gt=0,
                                                         le=math.radians(720), description=(
         "steering-wheel angle away from the target that evade turns to, at steering_rate"))
-    pursuer_speed: quantity("m/s") | None = Field(None, gt=0, le=70, description=(
+    pursuer_speed: quantity("m/s") | None = Field(None, ge=MIN_SPEED, le=70, description=(
         "initial speed of the pursuer (none: the target's speed)"))
     pursuer_start_x: Meters | None = Field(None, ge=-100, le=100, description=(
         "pursuer CG ahead (+) of the target CG at t = 0 (none: aligned so that the impact "
@@ -470,6 +474,16 @@ class Scenario(_Model):
                 f" steps (steer_start + max_time_to_contact + duration_after_contact = "
                 f"{span:g} s), more than {MAX_STEPS:,}: use time_step >= "
                 f"{span / MAX_STEPS:.3g} s or shorter durations")
+        slower = min(self.speed, self.pursuer_speed or self.speed)
+        longest = WINDOW_TIRE_SHARE * slower / (self.road_friction * GRAVITY)
+        if self.collision_duration > longest:
+            raise ValueError(
+                f"collision_duration = {self.collision_duration:g} s is too long for a speed of "
+                f"{slower:.4g} m/s on road_friction = {self.road_friction:g}: within the window "
+                f"the tires would change the speed by "
+                f"{self.road_friction * GRAVITY * self.collision_duration:.3g} m/s, more than "
+                f"{WINDOW_TIRE_SHARE:g} of it; allowed: 0 (the impulsive limit) up to "
+                f"{longest:.3g} s")
         return self
 
     def resolved_recontact_duration(self) -> float:

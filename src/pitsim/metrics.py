@@ -132,6 +132,8 @@ def validity_record(metrics: Metrics) -> dict:
             "crush_limit_m": m.CRUSH_LIMIT,
             "roll_angle_limit_rad": m.ROLL_ANGLE_LIMIT,
             "load_transfer_limit": m.LOAD_TRANSFER_LIMIT,
+            "window_turn_limit_rad": m.WINDOW_TURN_LIMIT,
+            "window_slide_limit_m": m.WINDOW_SLIDE_LIMIT,
         },
         "see": "README, 'What valid means'",
     }

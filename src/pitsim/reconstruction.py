@@ -41,7 +41,8 @@ from pitsim.tables import finite
 RATIO_KINDS = {"tangential_ratio": core.RATIO_COULOMB, "impulse_ratio": core.RATIO_SIGNED,
                "impulse_ratio_pct_critical": core.RATIO_PERCENT_CRITICAL}
 BRANCHES = {core.BRANCH_STICKING: "sticking", core.BRANCH_SLIDING: "sliding",
-            core.BRANCH_ENERGY_LIMITED: "lowered to create no energy"}
+            core.BRANCH_ENERGY_LIMITED: "lowered to create no energy",
+            core.BRANCH_SEPARATING: "no contact impulse: the tires part the cars"}
 
 
 @dataclass(frozen=True)

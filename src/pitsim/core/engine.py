@@ -478,10 +478,10 @@ def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, ta
         x2, y2 = to_body_frame(pursuer.X, pursuer.Y, pursuer.heading, px, py)
     d1 = four_dof_derivatives(target, target_steer, pressures, drive, f1x, f1y, x1, y1,
                               scenario.impact_height, target_params, options.road_friction,
-                              options.slip_model)
+                              options.slip_model, options.collision_model)
     d2 = four_dof_derivatives(pursuer, steer, pursuer_pressures, pursuer_drive, f2x, f2y, x2,
                               y2, scenario.impact_height, pursuer_params, options.road_friction,
-                              options.slip_model)
+                              options.slip_model, options.collision_model)
     return d1, d2
 
 
@@ -556,7 +556,7 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
 def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
     steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
     dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
-                                  options.slip_model)
+                                  options.slip_model, options.collision_model)
     dX, dY, dpsi = pose_rates(z[2], z[5], z[3], z[4])
     return np.array([dX, dY, dpsi, dvy, dr, accel])
 
@@ -664,7 +664,7 @@ def _bicycle_state(z, steer, params, options, shift):
     """The VehicleState of a bicycle-model state z moved by ``shift`` along X, with the
     quasi-static roll of its lateral acceleration (quasi_static_roll)."""
     dvy, _ = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
-                                 options.slip_model)
+                                 options.slip_model, options.collision_model)
     roll = quasi_static_roll(dvy + z[5] * z[4], params)
     return VehicleState(z[0] + shift, z[1], z[2], z[5], z[3], z[4], 0.0, roll)
 
@@ -1197,7 +1197,7 @@ def _single_derivatives(y, t, steering_time, steering_wheel_angle, params, optio
     delta = np.interp(t, steering_time, steering_wheel_angle) / params.steering_ratio
     state = VehicleState(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
     d = four_dof_derivatives(state, delta, pressures, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params,
-                             options.road_friction, options.slip_model)
+                             options.road_friction, options.slip_model, options.collision_model)
     out = np.empty(8)
     for i in range(8):
         out[i] = d[i]

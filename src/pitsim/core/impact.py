@@ -27,12 +27,15 @@ from typing import NamedTuple
 import numpy as np
 
 from pitsim.core._jit import jit
-from pitsim.core.tires import SLIP_PAPER
-from pitsim.core.types import GRAVITY, ImpactCoefficients
-from pitsim.core.vehicle import axle_forces, kinetic_energy, linear_axle_forces
+from pitsim.core.tires import SLIP_PAPER, axle_force_limits
+from pitsim.core.types import CONSISTENT, GRAVITY, PAPER_LITERAL, ImpactCoefficients
+from pitsim.core.vehicle import (
+    axle_forces,
+    kinetic_energy,
+    linear_axle_forces,
+    wheel_forces_in_body,
+)
 
-CONSISTENT = 0
-PAPER_LITERAL = 1
 LINEAR_INCREMENT = 0  # the paper's linear change of tire force over the window (Erratum i)
 SATURATED = 1  # trapezoid of the saturated tire forces
 
@@ -42,6 +45,12 @@ RATIO_PERCENT_CRITICAL = 2  # a percentage of the critical ratio mu_0
 BRANCH_STICKING = 0  # the ratio is mu_0: the contact point stops sliding
 BRANCH_SLIDING = 1  # the ratio as given (or the friction bound)
 BRANCH_ENERGY_LIMITED = 2  # lowered so that the impact creates no kinetic energy
+BRANCH_SEPARATING = 3  # Delta t > 0: the tires alone part the cars, no contact impulse
+CLOSE_RATIO = 0  # Eqs. 11-12 close the system with the ratio given
+CLOSE_STICK = 1  # Eq. 11 and no tangential sliding at separation (Brach's critical ratio)
+CLOSE_NO_IMPULSE = 2  # Pn = Pt = 0 (complementarity: a contact that would pull is open)
+ENERGY_KINETIC = 0  # bound the pair's kinetic energy change (the impulsive limit)
+ENERGY_CONTACT_WORK = 1  # bound the contact impulse's work over the window (Delta t > 0)
 PLANAR_OK = 0
 PLANAR_SEPARATING = 1  # the contact points do not approach along the normal
 PLANAR_NO_NORMAL_IMPULSE = 2  # this ratio would need Pn <= 0 (A - mu C <= 0)
@@ -73,38 +82,63 @@ class ImpactResult(NamedTuple):
 @jit
 def tire_impulse(pre, post_vx, post_vy, post_yaw_rate, steer_pre, steer_post, duration, params,
                  options):
-    """Tire impulse over the window: (int F_y dt [N s], int (a F_yf - b F_yr) dt [N m s]).
+    """Tire impulse over the window in the body frame: (int T_x dt, int T_y dt [N s],
+    int T_z dt [N m s]), T the road's force and yaw moment of ``wheel_forces_in_body``.
 
-    Eqs. 8-9. CONSISTENT with LINEAR_INCREMENT: dt F_pre + dt/2 (F_lin,post - F_lin,pre), with
-    F_pre the saturated force of the pre-impact state (Erratum f; the increment is linear as in
-    the paper, Erratum i). CONSISTENT with SATURATED: dt/2 (F_pre + F_post) of saturated forces.
-    PAPER_LITERAL: the printed dt/2 (F_post - F_pre) with the paper's slip form and steering.
-    pre: VehicleState before the window; post_* [m/s, rad/s]; steer_* [rad]; duration [s].
+    Eqs. 8-9. CONSISTENT with LINEAR_INCREMENT: dt/2 (F_pre + F_post), F_post = F_pre +
+    (F_lin,post - F_lin,pre) within the axle's friction limit, with F_pre the saturated force of
+    the pre-impact state (Erratum f: dt F_pre + dt/2 (F_lin,post - F_lin,pre) while the limit
+    is not reached; the increment is linear as in the paper, Erratum i; beyond the limit an
+    unsaturated increment passed forces no tire can, 117 kN in a window in which the steering
+    turned 49 deg). CONSISTENT with SATURATED: dt/2 (F_pre + F_post) of saturated forces.
+    CONSISTENT resolves each axle force along its wheels' y axis at the steering angle of its
+    instant (F_pre at steer_pre, F_post at steer_post), so the front force also has the body x
+    component -F_yf sin delta that enters Eq. 7 and the yaw moment a F_yf cos delta (a
+    departure from the paper's Eqs. 7-9, docs/design.md). PAPER_LITERAL: the printed
+    dt/2 (F_post - F_pre) along the body y axis with the paper's slip form and steering, no
+    x component. pre: VehicleState before the window; post_* [m/s, rad/s]; steer_* [rad];
+    duration [s].
     """
     half = 0.5 * duration
-    if options.collision_model == PAPER_LITERAL:
+    model = options.collision_model
+    if model == PAPER_LITERAL:
         f0, r0 = linear_axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params, SLIP_PAPER)
         f1, r1 = linear_axle_forces(post_vx, post_vy, post_yaw_rate, steer_pre, params,
                                     SLIP_PAPER)
         front = half * (f1 - f0)
         rear = half * (r1 - r0)
-    elif options.impact_tire_law == LINEAR_INCREMENT:
+        return 0.0, front + rear, params.a * front - params.b * rear
+    if options.impact_tire_law == LINEAR_INCREMENT:
         fs, rs = axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
                              options.road_friction, options.slip_model)
         f0, r0 = linear_axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
                                     options.slip_model)
         f1, r1 = linear_axle_forces(post_vx, post_vy, post_yaw_rate, steer_post, params,
                                     options.slip_model)
-        front = duration * fs + half * (f1 - f0)
-        rear = duration * rs + half * (r1 - r0)
+        # the force after the window, F_pre + (F_lin,post - F_lin,pre), stays within the
+        # axle's friction limit (a tire cannot pass more, Eq. 4); dt/2 F_pre at the angle
+        # before, dt/2 F_post at the angle after
+        mass = params.mass_rolling + params.mass_nonrolling
+        limit_front, limit_rear = axle_force_limits(mass, params.a, params.b,
+                                                    options.road_friction)
+        front_pre = half * fs
+        rear_pre = half * rs
+        front_post = half * min(limit_front, max(-limit_front, fs + f1 - f0))
+        rear_post = half * min(limit_rear, max(-limit_rear, rs + r1 - r0))
     else:
         f0, r0 = axle_forces(pre.vx, pre.vy, pre.yaw_rate, steer_pre, params,
                              options.road_friction, options.slip_model)
         f1, r1 = axle_forces(post_vx, post_vy, post_yaw_rate, steer_post, params,
                              options.road_friction, options.slip_model)
-        front = half * (f0 + f1)
-        rear = half * (r0 + r1)
-    return front + rear, params.a * front - params.b * rear
+        front_pre = half * f0
+        rear_pre = half * r0
+        front_post = half * f1
+        rear_post = half * r1
+    x0, y0, z0 = wheel_forces_in_body(front_pre, rear_pre, 0.0, 0.0, 0.0, 0.0, steer_pre,
+                                      params, model)
+    x1, y1, z1 = wheel_forces_in_body(front_post, rear_post, 0.0, 0.0, 0.0, 0.0, steer_post,
+                                      params, model)
+    return x0 + x1, y0 + y1, z0 + z1
 
 
 @jit
@@ -116,22 +150,26 @@ def window_residual(post, pre, impulse_x, impulse_y, point_x, point_y, point_z, 
     start; impulse_x, impulse_y [N s] in the body frame at (point_x, point_y, point_z) [m],
     z up from the CG; steer_pre, steer_post [rad]; duration [s].
 
-      M (Vx - vx) - M dt/2 (Vy Oz + vy wz) = Px                                          (7)
-      M (Vy - vy) + M dt/2 (Vx Oz + vx wz) - m_R h (Ox - wx) = Py + int F_y dt           (8)
-      I_zz (Oz - wz) + I_xz (Ox - wx) = x_A Py - y_A Px + int (a F_yf - b F_yr) dt       (9)
+      M (Vx - vx) - M dt/2 (Vy Oz + vy wz) = Px + int T_x dt                             (7)
+      M (Vy - vy) + M dt/2 (Vx Oz + vx wz) - m_R h (Ox - wx) = Py + int T_y dt           (8)
+      I_zz (Oz - wz) + I_xz (Ox - wx) = x_A Py - y_A Px + int T_z dt                     (9)
       I_xxs (Ox - wx) + I_xz (Oz - wz) - m_R h (Vy - vy) - m_R h dt/2 (Vx Oz + vx wz)
           = -(h + z_A) Py + dt/2 (m_R g h - K_s)(phi + phi_post) - D_s dt/2 (Ox + wx)   (10)
 
-    with phi_post = phi + dt/2 (wx + Ox); PAPER_LITERAL drops the phi term (Erratum g).
+    with phi_post = phi + dt/2 (wx + Ox) and the tire impulses of ``tire_impulse``
+    (PAPER_LITERAL: T_x = 0, T_y = F_yf + F_yr, T_z = a F_yf - b F_yr as printed; it also drops
+    the phi term, Erratum g).
     """
     p = params
     mass = p.mass_rolling + p.mass_nonrolling
     mrh = p.mass_rolling * p.roll_arm
     half = 0.5 * duration
     vx_, vy_, r_, q_ = post
-    tire_y, tire_z = tire_impulse(pre, vx_, vy_, r_, steer_pre, steer_post, duration, p, options)
+    tire_x, tire_y, tire_z = tire_impulse(pre, vx_, vy_, r_, steer_pre, steer_post, duration,
+                                          p, options)
     turn = half * (vx_ * r_ + pre.vx * pre.yaw_rate)
-    eq7 = mass * (vx_ - pre.vx) - mass * half * (vy_ * r_ + pre.vy * pre.yaw_rate) - impulse_x
+    eq7 = (mass * (vx_ - pre.vx) - mass * half * (vy_ * r_ + pre.vy * pre.yaw_rate) - impulse_x
+           - tire_x)
     eq8 = (mass * (vy_ - pre.vy) + mass * turn - mrh * (q_ - pre.roll_rate)
            - impulse_y - tire_y)
     eq9 = (p.yaw_inertia * (r_ - pre.yaw_rate) + p.product_inertia * (q_ - pre.roll_rate)
@@ -194,13 +232,15 @@ def motion_of(state):
 
 @jit
 def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering,
-                    target_params, pursuer_params, options, friction_sign, stick):
+                    target_params, pursuer_params, options, friction_sign, closure):
     """The 12 residuals of Eqs. 7-13 (Eq. 14), scaled to velocity units.
 
     x: the 12 unknowns; pre_*: VehicleState before the window; geometry: ContactGeometry;
     coefficients: ImpactCoefficients; steering: (target pre, target post, pursuer pre,
     pursuer post) road-wheel angles [rad]; friction_sign: s in Pt = s mu Pn (Eq. 12);
-    stick: replace Eq. 12 by "no tangential sliding at separation" (Brach's critical ratio).
+    closure: CLOSE_RATIO (Eqs. 11-12), CLOSE_STICK (Eq. 12 replaced by "no tangential sliding
+    at separation", Brach's critical ratio) or CLOSE_NO_IMPULSE (Eqs. 11-12 replaced by
+    Pn = Pt = 0: the window with the tires alone).
     """
     g = geometry
     out = np.empty(12)
@@ -237,12 +277,15 @@ def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering
     pre_normal, _ = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer), g,
                                               g.theta2, lever_1, lever_2)
     out[10] = post_normal + coefficients.restitution * pre_normal
+    normal = px * cg + py * sg
+    tangential = -px * sg + py * cg
     # Eq. 12: Pt = s mu Pn, or sticking: no tangential sliding when the cars separate
-    if stick:
+    if closure == CLOSE_STICK:
         out[11] = post_tangential
+    elif closure == CLOSE_NO_IMPULSE:
+        out[10] = normal / mass
+        out[11] = tangential / mass
     else:
-        normal = px * cg + py * sg
-        tangential = -px * sg + py * cg
         out[11] = (tangential - friction_sign * coefficients.tangential_ratio * normal) / mass
     return out
 
@@ -317,16 +360,51 @@ def _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params):
 
 
 @jit
-def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params):
-    """Impulsive limit: the largest impulse ratio <= ``ratio`` that creates no kinetic energy;
-    returns (x, iterations, residual, the ratio found >= 0).
+def contact_work(x, pre_target, pre_pursuer, geometry, duration, target_params,
+                 pursuer_params, collision_model):
+    """Work [J] of the contact impulse on the relative motion of the contact points, as
+    Eqs. 11-12 see it: the trapezoid rule of the window applied to the contact force's power,
 
-    Newton's (kinematic) restitution with a friction impulse can create energy in eccentric,
-    oblique impacts at high e (Kane & Levinson 1985; Stronge 1990). Brach (J. Appl. Mech. 56,
-    1989) bounds the admissible ratio by the energy loss as well as by mu and mu_0; at ratio 0
-    the impact creates no energy for e <= 1, so bisection finds the bound.
+        W_c = Pn (u_n + U_n)/2 + Pt (u_t + U_t)/2,
+
+    with (Pn, Pt) the impulse of x on the target along n and t, and u, U the normal and
+    tangential velocity of the target's contact point relative to the pursuer's before and
+    after the window (``contact_relative_velocity``, with the roll term; U in the relative
+    heading at the end of the window, where Eq. 11 compares them). Since Eq. 11 makes
+    U_n = -e u_n, the normal part is Pn u_n (1 - e)/2 <= 0 for Pn >= 0, e <= 1: only a
+    friction impulse along the mean sliding makes W_c positive. The tires' and the
+    suspension's work over the window are not in it. In the impulsive limit W_c is the pair's
+    kinetic energy change exactly (the rigid-body identity dT = P . (u + u')/2).
     """
-    pre_target, pre_pursuer = base[0], base[1]
+    g = geometry
+    lever_1, lever_2 = contact_levers(g, target_params, pursuer_params, collision_model)
+    theta2_post = g.theta2
+    if collision_model != PAPER_LITERAL:
+        theta2_post += 0.5 * duration * (pre_pursuer.yaw_rate + x[6] - pre_target.yaw_rate
+                                         - x[2])
+    pre_n, pre_t = contact_relative_velocity(motion_of(pre_target), motion_of(pre_pursuer), g,
+                                             g.theta2, lever_1, lever_2)
+    post_n, post_t = contact_relative_velocity((x[0], x[1], x[2], x[3]),
+                                               (x[4], x[5], x[6], x[7]), g, theta2_post,
+                                               lever_1, lever_2)
+    normal, tangential = _normal_tangential(x, g.gamma)
+    return 0.5 * (normal * (pre_n + post_n) + tangential * (pre_t + post_t))
+
+
+@jit
+def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params, measure):
+    """The largest impulse ratio <= ``ratio`` whose impulse creates no energy; returns (x,
+    iterations, residual, the ratio found >= 0).
+
+    measure: ENERGY_KINETIC (the impulsive limit: the pair's kinetic energy may not rise) or
+    ENERGY_CONTACT_WORK (a window: the contact impulse's work ``contact_work`` may not be
+    positive; the tires may still add or take energy through the steering). Newton's
+    (kinematic) restitution with a friction impulse can create energy in eccentric, oblique
+    impacts at high e (Kane & Levinson 1985; Stronge 1990). Brach (J. Appl. Mech. 56, 1989)
+    bounds the admissible ratio by the energy loss as well as by mu and mu_0; at ratio 0 the
+    impact creates no energy for e <= 1, so bisection finds the bound (if even ratio 0
+    creates some, ratio 0 is returned: the run's validity check reports it).
+    """
     lo = 0.0
     hi = ratio
     best = x.copy()
@@ -337,9 +415,10 @@ def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params
         if hi - lo < 1e-10:
             break
         mid = 0.5 * (lo + hi)
-        trial, more, trial_norm = _newton(best.copy(), _with_ratio(base, mid) + (sign, False))
+        trial, more, trial_norm = _newton(best.copy(),
+                                          _with_ratio(base, mid) + (sign, CLOSE_RATIO))
         iterations += more
-        if _energy_change(trial, pre_target, pre_pursuer, target_params, pursuer_params) <= 0.0:
+        if _created_energy(trial, base, target_params, pursuer_params, measure) <= 0.0:
             lo = mid
             best = trial
             norm = trial_norm
@@ -347,9 +426,18 @@ def _limit_to_no_energy_gain(x, base, sign, ratio, target_params, pursuer_params
         else:
             hi = mid
     if not found:
-        best, more, norm = _newton(best.copy(), _with_ratio(base, 0.0) + (sign, False))
+        best, more, norm = _newton(best.copy(), _with_ratio(base, 0.0) + (sign, CLOSE_RATIO))
         iterations += more
     return best, iterations, norm, lo
+
+
+@jit
+def _created_energy(x, base, target_params, pursuer_params, measure):
+    """The energy [J] the impulse of x creates, by ``measure`` (_limit_to_no_energy_gain)."""
+    if measure == ENERGY_KINETIC:
+        return _energy_change(x, base[0], base[1], target_params, pursuer_params)
+    return contact_work(x, base[0], base[1], base[2], base[3].duration, target_params,
+                        pursuer_params, base[7].collision_model)
 
 
 @jit
@@ -410,9 +498,17 @@ def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_ki
     - RATIO_PERCENT_CRITICAL: Pt = (mu / 100) mu_0 Pn; 100 sticks in the impulsive limit.
       With Delta t > 0 the same ratio (of mu_0 of the impulsive solve) acts over the window.
 
-    In the impulsive limit the ratio is then further limited so that the impact creates no
-    kinetic energy (``_limit_to_no_energy_gain``; branch BRANCH_ENERGY_LIMITED). PAPER_LITERAL
-    keeps the printed Pt = mu Pn (RATIO_COULOMB and RATIO_SIGNED alike).
+    The ratio is then further limited so that the contact creates no energy
+    (``_limit_to_no_energy_gain``; branch BRANCH_ENERGY_LIMITED). In the impulsive limit the
+    pair's kinetic energy may not rise. Over a window (Delta t > 0) the bounded balance is the
+    contact impulse's own work ``contact_work`` W_c <= 0: the pair's kinetic energy change is
+    W_c plus the work of the tires (which the steering of the window may make either sign in
+    the trapezoid rule) and of the suspension, which are not the contact's to bound. Then,
+    over a window, complementarity on the normal impulse (Pn >= 0, and Pn = 0 where the
+    post-impact normal velocity exceeds -e v_n): if the solve needs Pn < 0 the tires alone
+    part the cars faster than restitution asks, so there is no contact impulse, Pn = Pt = 0
+    (CLOSE_NO_IMPULSE; branch BRANCH_SEPARATING, ratio used 0). PAPER_LITERAL keeps the
+    printed Pt = mu Pn (RATIO_COULOMB and RATIO_SIGNED alike) with neither bound.
     Converged when the largest scaled residual is below NEWTON_TOLERANCE.
     """
     x0 = np.zeros(12)
@@ -422,12 +518,12 @@ def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_ki
             pursuer_params, options)
     value = coefficients.tangential_ratio
     if options.collision_model == PAPER_LITERAL:
-        x, iterations, norm = _newton(x0, (*base, 1.0, False))
+        x, iterations, norm = _newton(x0, (*base, 1.0, CLOSE_RATIO))
         return _result(x, iterations, norm), np.nan, value, BRANCH_SLIDING
     critical = np.nan
     iterations = 0
     if coefficients.duration == 0.0 or ratio_kind == RATIO_PERCENT_CRITICAL:
-        x, iterations, norm = _newton(x0.copy(), (*_impulsive(base), 0.0, True))
+        x, iterations, norm = _newton(x0.copy(), (*_impulsive(base), 0.0, CLOSE_STICK))
         normal, tangential = _normal_tangential(x, geometry.gamma)
         critical = tangential / normal
     ratio = 0.01 * value * critical if ratio_kind == RATIO_PERCENT_CRITICAL else value
@@ -436,26 +532,43 @@ def solve_impact_ratio(pre_target, pre_pursuer, geometry, coefficients, ratio_ki
         if ratio_kind == RATIO_COULOMB:
             sign = pre_impact_friction_sign(pre_target, pre_pursuer, geometry, target_params,
                                             pursuer_params)
-        x, more, norm = _newton(x0, (*_with_ratio(base, ratio), sign, False))
-        return _result(x, iterations + more, norm), critical, sign * ratio, BRANCH_SLIDING
+        if ratio < 0.0:
+            sign = -sign
+        ratio = abs(ratio)
+        x, more, norm = _newton(x0.copy(), (*_with_ratio(base, ratio), sign, CLOSE_RATIO))
+        iterations += more
+        branch = BRANCH_SLIDING
+        if _normal_tangential(x, geometry.gamma)[0] >= 0.0 and contact_work(
+                x, pre_target, pre_pursuer, geometry, coefficients.duration, target_params,
+                pursuer_params, CONSISTENT) > 0.0:
+            x, more, norm, ratio = _limit_to_no_energy_gain(
+                x, base, sign, ratio, target_params, pursuer_params, ENERGY_CONTACT_WORK)
+            iterations += more
+            branch = BRANCH_ENERGY_LIMITED
+        if _normal_tangential(x, geometry.gamma)[0] < 0.0:
+            x, more, norm = _newton(x0, (*base, 0.0, CLOSE_NO_IMPULSE))
+            iterations += more
+            return _result(x, iterations, norm), critical, 0.0, BRANCH_SEPARATING
+        return _result(x, iterations, norm), critical, sign * ratio, branch
     branch = BRANCH_STICKING
     if ratio_kind == RATIO_COULOMB:
         sign = 1.0 if tangential > 0.0 else -1.0  # the direction that stops the sliding
         if normal <= 0.0 or abs(tangential) > value * normal:
-            x, more, norm = _newton(x, (*base, sign, False))  # sliding: |Pt| = mu Pn
+            x, more, norm = _newton(x, (*base, sign, CLOSE_RATIO))  # sliding: |Pt| = mu Pn
             iterations += more
             ratio = sign * value
             branch = BRANCH_SLIDING
         else:
             ratio = critical
     elif not (ratio_kind == RATIO_PERCENT_CRITICAL and value == 100.0):
-        x, more, norm = _newton(x, (*_with_ratio(base, ratio), 1.0, False))
+        x, more, norm = _newton(x, (*_with_ratio(base, ratio), 1.0, CLOSE_RATIO))
         iterations += more
         branch = BRANCH_SLIDING
     if _energy_change(x, pre_target, pre_pursuer, target_params, pursuer_params) > 0.0:
         sign = 1.0 if ratio > 0.0 else -1.0
         x, more, norm, lowered = _limit_to_no_energy_gain(x, base, sign, abs(ratio),
-                                                          target_params, pursuer_params)
+                                                          target_params, pursuer_params,
+                                                          ENERGY_KINETIC)
         iterations += more
         ratio = sign * lowered
         branch = BRANCH_ENERGY_LIMITED
@@ -621,10 +734,15 @@ def compliant_contact_gains(effective_mass, damping_ratio, duration):
     effective_mass [kg] and damping ratio [-] whose isolated contact lasts duration [s].
 
     The force k x + c x' vanishes at omega_d t = pi - 2 beta (zeta = sin beta), so
-    omega_n = (pi - 2 beta) / (T cos beta); k = m omega_n^2 and c = 2 zeta m omega_n.
+    omega_n = (pi - 2 beta) / (T cos beta); k = m omega_n^2 and c = 2 zeta m omega_n. With
+    eps = pi/2 - beta this is 2 eps / (T sin eps), which tends to 2 / T in the critically
+    damped limit zeta = 1 (e <= exp(-2)); the quotient itself is 0/0 there, and gave a
+    contact without stiffness (the cars passed through each other, issue 10).
     """
-    beta = np.arcsin(damping_ratio)
-    omega_n = (pi - 2.0 * beta) / (duration * np.cos(beta))
+    beta = np.arcsin(min(1.0, damping_ratio))
+    omega_n = 2.0 / duration
+    if 0.5 * pi - beta > 1e-6:
+        omega_n = (pi - 2.0 * beta) / (duration * np.cos(beta))
     return (effective_mass * omega_n * omega_n,
             2.0 * damping_ratio * effective_mass * omega_n)
 

@@ -13,7 +13,8 @@ from pitsim.core.engine import (
     CONTACT_FIELDS,
     MODEL_COLLISION,
 )
-from pitsim.core.types import GRAVITY, VehicleState
+from pitsim.core.impact import contact_levers, contact_relative_velocity
+from pitsim.core.types import CONSISTENT, GRAVITY, ContactGeometry, VehicleState
 from pitsim.core.vehicle import (
     kinetic_energy,
     load_transfer_ratio,
@@ -36,18 +37,24 @@ ROLL_ANGLE_LIMIT = 0.2  # [rad] (11.5 deg) roll of either car beyond the linear 
 # the suspension travel of a car (~0.15 m per wheel over a 1.6 m track) ends near there
 LOAD_TRANSFER_LIMIT = 1.5  # |LTR| of the target: lift (1) is the onset the model reports;
 # at 1.5 the lifted wheels would hold the car down with a quarter of its weight
+WINDOW_TURN_LIMIT = 0.35  # [rad] (20 deg) relative heading change within a collision window:
+# the window keeps the normal of the instant of contact, 6 % off at 20 deg
+WINDOW_SLIDE_LIMIT = 0.5  # [m] tangential sliding of the contact point within the window: the
+# contact would have left the corner it started on (the crush limit's scale)
 
 INVALID_IMPACT_ENERGY = 1  # the pair's kinetic energy rose across a collision-model impact
 INVALID_PULLING = 2  # a contact's normal impulse pulled the cars together (Pn < 0)
 INVALID_OVERLAP = 4  # the outlines overlapped beyond CRUSH_LIMIT
 INVALID_ROLL = 8  # roll or load transfer beyond the linear roll model's range
 INVALID_ENERGY_GAIN = 16  # without throttle, the pair gained energy after the first impact
+INVALID_WINDOW = 32  # the collision window turned or slid beyond the limits above
 VALIDITY_REASONS = (
     (INVALID_IMPACT_ENERGY, "energy_created_at_impact"),
     (INVALID_PULLING, "pulling_impulse"),
     (INVALID_OVERLAP, "overlap_beyond_crush_limit"),
     (INVALID_ROLL, "roll_beyond_linear_model"),
     (INVALID_ENERGY_GAIN, "energy_gained_without_power"),
+    (INVALID_WINDOW, "collision_window_out_of_range"),
 )
 
 _C = {name: i for i, name in enumerate(CONTACT_FIELDS)}
@@ -59,6 +66,9 @@ COL_TARGET_PRE = _C["target_pre_vx"]  # vx, vy, yaw rate, roll rate follow in th
 COL_TARGET_POST = _C["target_post_vx"]
 COL_PURSUER_PRE = _C["pursuer_pre_vx"]
 COL_PURSUER_POST = _C["pursuer_post_vx"]
+COL_THETA2 = _C["theta2"]
+COL_TARGET_POINT = _C["target_point_x"]  # x, y, z follow
+COL_PURSUER_POINT = _C["pursuer_point_x"]
 
 
 @jit
@@ -107,9 +117,10 @@ def target_load_transfer(raw, k, target_params, options):
     state = VehicleState(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
     pressures = (raw.brake_pressure[k, 0], raw.brake_pressure[k, 1], raw.brake_pressure[k, 2],
                  raw.brake_pressure[k, 3])
-    front, rear, _, _ = tire_forces(state, raw.target_steer[k], pressures, raw.drive_force[k],
-                                    target_params, options.road_friction, options.slip_model)
-    return load_transfer_ratio(row[7], row[6], front + rear, target_params)
+    _, lateral, _ = tire_forces(state, raw.target_steer[k], pressures, raw.drive_force[k],
+                                target_params, options.road_friction, options.slip_model,
+                                options.collision_model)
+    return load_transfer_ratio(row[7], row[6], lateral, target_params)
 
 
 @jit
@@ -174,7 +185,42 @@ def impact_checks(raw, target_params, pursuer_params):
             gain = max(gain, after - before)
             if after - before > energy_tolerance(before):
                 bits |= INVALID_IMPACT_ENERGY
+            bits |= window_checks(row, target_params, pursuer_params)
     return first, gain, min_pn, bits
+
+
+@jit
+def _contact_motion(row, start):
+    return row[start], row[start + 1], row[start + 2], row[start + 3]
+
+
+@jit
+def window_checks(row, target_params, pursuer_params):
+    """INVALID_WINDOW if a collision window (contact row) turned the relative heading by more
+    than WINDOW_TURN_LIMIT, Delta t (w2 + W2 - w1 - W1)/2, or let the contact point slide
+    along the other body by more than WINDOW_SLIDE_LIMIT, Delta t |u_t + U_t|/2 (the sliding
+    velocity of Eq. 12 before and after, contact_relative_velocity); else 0. docs/design.md,
+    "Where the collision window is valid"."""
+    duration = row[COL_DURATION]
+    if duration <= 0.0:
+        return 0
+    turn = 0.5 * duration * (row[COL_PURSUER_PRE + 2] + row[COL_PURSUER_POST + 2]
+                             - row[COL_TARGET_PRE + 2] - row[COL_TARGET_POST + 2])
+    geometry = ContactGeometry(row[COL_TARGET_POINT], row[COL_TARGET_POINT + 1],
+                               row[COL_TARGET_POINT + 2], row[COL_PURSUER_POINT],
+                               row[COL_PURSUER_POINT + 1], row[COL_PURSUER_POINT + 2],
+                               row[COL_GAMMA], row[COL_THETA2])
+    lever_1, lever_2 = contact_levers(geometry, target_params, pursuer_params, CONSISTENT)
+    _, slide_pre = contact_relative_velocity(_contact_motion(row, COL_TARGET_PRE),
+                                             _contact_motion(row, COL_PURSUER_PRE), geometry,
+                                             geometry.theta2, lever_1, lever_2)
+    _, slide_post = contact_relative_velocity(_contact_motion(row, COL_TARGET_POST),
+                                              _contact_motion(row, COL_PURSUER_POST), geometry,
+                                              geometry.theta2 + turn, lever_1, lever_2)
+    if abs(turn) > WINDOW_TURN_LIMIT or \
+            0.5 * duration * abs(slide_pre + slide_post) > WINDOW_SLIDE_LIMIT:
+        return INVALID_WINDOW
+    return 0
 
 
 @jit

@@ -3,6 +3,11 @@
 from typing import NamedTuple
 
 GRAVITY = 9.80665  # [m/s^2], standard gravity
+# the model family (ModelOptions.collision_model): CONSISTENT resolves the tire forces along
+# each wheel's own axes and uses the corrected collision model; PAPER_LITERAL keeps the
+# printed equations (tire forces along the body axes, Eqs. 8-12 as printed with errata a-e)
+CONSISTENT = 0
+PAPER_LITERAL = 1
 
 
 class VehicleParams(NamedTuple):

@@ -3,6 +3,11 @@
 Body frame ISO 8855: x forward, y left, z up. The impact force acts at (x_A, y_A, z_A) with
 z_A measured upwards from the CG; the paper's roll moment F_y (z_A - h) is written for z_A
 measured downwards, so here it reads -(h + z_A) F_y (zero for a force at the roll axis).
+
+Tire forces act along each wheel's own axes in the CONSISTENT model: the front axle's lateral
+force F_yf along the steered wheels' y axis, a wheel's brake or drive force along its own x
+axis (``wheel_forces_in_body``). PAPER_LITERAL keeps the paper's body-axis form of Eqs. 3-5
+(F_yf along body y, no longitudinal component). docs/design.md, "Tire law and vehicle model".
 """
 
 from math import cos, sin
@@ -11,7 +16,7 @@ import numpy as np
 
 from pitsim.core._jit import jit
 from pitsim.core.tires import axle_force_limits, saturated_linear_force, slip_angle
-from pitsim.core.types import GRAVITY, VehicleState
+from pitsim.core.types import CONSISTENT, GRAVITY, PAPER_LITERAL, VehicleState
 
 
 @jit
@@ -28,6 +33,38 @@ def axle_forces(vx, vy, yaw_rate, steer, params, road_friction, slip_model):
         saturated_linear_force(alpha_front, params.cornering_front, limit_front),
         saturated_linear_force(alpha_rear, params.cornering_rear, limit_rear),
     )
+
+
+@jit
+def wheel_forces_in_body(front, rear, fl, fr, rl, rr, steer, params, collision_model):
+    """The road's forces on the car as one body-frame resultant: (F_x, F_y [N], M_z [N m]
+    about the CG), the tire terms of Eqs. 3-5.
+
+    front, rear [N]: the axle lateral forces F_yf, F_yr of Eq. 4, each along its wheels' own
+    y axis; fl, fr, rl, rr [N]: each wheel's longitudinal (brake or drive) force along its own
+    x axis; steer [rad]: the front road-wheel angle. The wheels sit at (a, +-T/2) and
+    (-b, +-T/2). CONSISTENT: the front forces are turned by delta,
+
+      F_x = (F_xFL + F_xFR) cos d - F_yf sin d + F_xRL + F_xRR                      (3)
+      F_y = F_yf cos d + (F_xFL + F_xFR) sin d + F_yr                               (4)
+      M_z = a (F_yf cos d + (F_xFL + F_xFR) sin d) - b F_yr
+            - T/2 ((F_xFL - F_xFR) cos d + F_xRL - F_xRR)                           (5)
+
+    so that a tire force does no work on the car along its wheel's rolling direction (the
+    bicycle model of Rajamani, Vehicle Dynamics and Control, 2012, eq. 2.27). PAPER_LITERAL:
+    delta = 0 in these sums, the paper's body-axis form of Eqs. 3-5 (F_yf along body y).
+    """
+    c = 1.0
+    s = 0.0
+    if collision_model != PAPER_LITERAL:
+        c = cos(steer)
+        s = sin(steer)
+    front_x = fl + fr
+    front_y = c * front + s * front_x
+    force_x = c * front_x - s * front + rl + rr
+    moment = params.a * front_y - params.b * rear \
+        - 0.5 * params.track_width * (c * fl - c * fr + rl - rr)
+    return force_x, front_y + rear, moment
 
 
 @jit
@@ -54,19 +91,24 @@ def wheel_loads(mass, a, b, cg_height, track_width, longitudinal_acceleration,
 
 
 @jit
-def brake_forces(vx, yaw_rate, pressures, loads, params, road_friction):
-    """Longitudinal brake forces of the four wheels [N] (FL, FR, RL, RR), body x.
+def brake_forces(vx, vy, yaw_rate, steer, pressures, loads, params, road_friction):
+    """Longitudinal brake forces of the four wheels [N] (FL, FR, RL, RR), each along its
+    wheel's x axis (steer [rad]: the front wheels' angle; 0 gives body x).
 
     Torque = gain x pressure [Pa]; force = torque / wheel radius, against the wheel's
-    longitudinal velocity vx - r y_i (smoothed by tanh over 0.3 m/s so that a car at rest is
-    not pushed), and at most mu_R F_z (a locked wheel slides).
+    rolling velocity (vx - r y_i) cos d_i + (vy + r x_i) sin d_i (smoothed by tanh over
+    0.3 m/s so that a car at rest is not pushed), and at most mu_R F_z (a locked wheel slides).
     """
     half = 0.5 * params.track_width
     forces = np.zeros(4)
+    c = cos(steer)
+    s = sin(steer)
     for i in range(4):
         gain = params.brake_gain_front if i < 2 else params.brake_gain_rear
         y = half if i % 2 == 0 else -half
         wheel_speed = vx - yaw_rate * y
+        if i < 2 and steer != 0.0:
+            wheel_speed = c * wheel_speed + s * (vy + yaw_rate * params.a)
         force = gain * pressures[i] / params.wheel_radius
         force = min(force, road_friction * loads[i])
         forces[i] = -force * np.tanh(wheel_speed / 0.3)
@@ -75,7 +117,8 @@ def brake_forces(vx, yaw_rate, pressures, loads, params, road_friction):
 
 @jit
 def drive_forces(drive_force, front_share, loads, road_friction):
-    """Traction of the four wheels [N] (FL, FR, RL, RR), body x, forward positive.
+    """Traction of the four wheels [N] (FL, FR, RL, RR), along each wheel's x axis, forward
+    positive.
 
     The drive force demand [N] is split front_share : 1 - front_share between the axles and
     equally between an axle's wheels, as an open differential does: equal torque on both,
@@ -130,16 +173,23 @@ def linear_axle_forces(vx, vy, yaw_rate, steer, params, slip_model):
 
 
 @jit
-def bicycle_derivatives(vx, vy, yaw_rate, steer, params, road_friction, slip_model):
+def bicycle_derivatives(vx, vy, yaw_rate, steer, params, road_friction, slip_model,
+                        collision_model=CONSISTENT):
     """2-DOF bicycle model at constant speed: (dvy/dt [m/s^2], dyaw_rate/dt [rad/s^2]).
 
-    M (dvy/dt + vx r) = F_yf + F_yr,  I_zz dr/dt = a F_yf - b F_yr  (Eqs. 4-5 without roll and
-    impact force), with the saturated axle law of Eq. 4. Used for the pre-impact pursuer.
+    M (dvy/dt + vx r) = F_y,  I_zz dr/dt = M_z  (Eqs. 4-5 without roll and impact force),
+    with the saturated axle law of Eq. 4 and F_y, M_z of ``wheel_forces_in_body``:
+    F_yf cos delta + F_yr and a F_yf cos delta - b F_yr (CONSISTENT), the paper's
+    F_yf + F_yr and a F_yf - b F_yr (PAPER_LITERAL). The speed is held: the drag
+    -F_yf sin delta of a steered wheel along x is what the driver's throttle makes up. Used
+    before the impact.
     """
     mass = params.mass_rolling + params.mass_nonrolling
     front, rear = axle_forces(vx, vy, yaw_rate, steer, params, road_friction, slip_model)
-    dvy = (front + rear) / mass - vx * yaw_rate
-    dyaw = (params.a * front - params.b * rear) / params.yaw_inertia
+    _, force_y, moment = wheel_forces_in_body(front, rear, 0.0, 0.0, 0.0, 0.0, steer, params,
+                                              collision_model)
+    dvy = force_y / mass - vx * yaw_rate
+    dyaw = moment / params.yaw_inertia
     return dvy, dyaw
 
 
@@ -166,9 +216,10 @@ LOAD_TRANSFER_ITERATIONS = 30  # at most; 1e-6 N is reached in under 15
 
 
 @jit
-def _longitudinal_forces(vx, yaw_rate, pressures, drive_force, loads, params, road_friction):
+def _longitudinal_forces(vx, vy, yaw_rate, steer, pressures, drive_force, loads, params,
+                         road_friction):
     """Brake force plus traction of each wheel [N], at most mu_R F_z either way."""
-    forces = brake_forces(vx, yaw_rate, pressures, loads, params, road_friction) \
+    forces = brake_forces(vx, vy, yaw_rate, steer, pressures, loads, params, road_friction) \
         + drive_forces(drive_force, params.drive_front_share, loads, road_friction)
     for i in range(4):
         limit = road_friction * loads[i]
@@ -177,59 +228,65 @@ def _longitudinal_forces(vx, yaw_rate, pressures, drive_force, loads, params, ro
 
 
 @jit
-def tire_forces(state, steer, pressures, drive_force, params, road_friction, slip_model):
-    """The road's forces on the car in Eqs. 3-5: (F_yf, F_yr [N] lateral per axle, sum F_xi
-    [N] longitudinal, -sum y_i F_xi [N m] yaw moment of the longitudinal forces), body frame.
+def tire_forces(state, steer, pressures, drive_force, params, road_friction, slip_model,
+                collision_model=CONSISTENT):
+    """The road's forces on the car in Eqs. 3-5 as a body-frame resultant (F_x, F_y [N],
+    M_z [N m] about the CG), ``wheel_forces_in_body`` of the wheels' forces.
 
     Without braking or traction the axle forces are the paper's saturated law
     (``axle_forces``). With them, per wheel: brake forces (``brake_forces``) plus traction
-    (``drive_forces``; drive_force [N] is the demand, along body x), at most mu_R F_z, on the
-    wheel loads with load transfer, and the combined-slip lateral law
-    (``combined_slip_axle_forces``).
+    (``drive_forces``; drive_force [N] is the demand), at most mu_R F_z, on the wheel loads
+    with load transfer, and the combined-slip lateral law (``combined_slip_axle_forces``).
     """
     front, rear = axle_forces(state.vx, state.vy, state.yaw_rate, steer, params,
                               road_friction, slip_model)
     if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0 \
             or drive_force > 0.0:
         return _tire_forces_with_longitudinal(state, steer, pressures, drive_force, params,
-                                              road_friction, slip_model, front + rear)
-    return front, rear, 0.0, 0.0
+                                              road_friction, slip_model, front, rear,
+                                              collision_model)
+    return wheel_forces_in_body(front, rear, 0.0, 0.0, 0.0, 0.0, steer, params,
+                                collision_model)
 
 
 @jit
 def _tire_forces_with_longitudinal(state, steer, pressures, drive_force, params, road_friction,
-                                   slip_model, lateral):
-    """tire_forces with brake or drive forces. lateral [N]: F_yf + F_yr of Eq. 4, for the
-    lateral load transfer."""
+                                   slip_model, front, rear, collision_model):
+    """tire_forces with brake or drive forces. front, rear [N]: F_yf, F_yr of Eq. 4, for the
+    load transfer."""
     p = params
     vx = state.vx
     vy = state.vy
     r = state.yaw_rate
     mass = p.mass_rolling + p.mass_nonrolling
+    wheel_steer = 0.0 if collision_model == PAPER_LITERAL else steer
     # the wheel loads depend on the longitudinal forces (load transfer M a_x h_CG / L) and
     # these on the loads at the friction limit: the fixed point, a contraction of factor
     # mu_R h_CG / L < 1, to 1e-6 N
-    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, 0.0, lateral / mass)
-    total = 0.0
+    force_x, force_y, _ = wheel_forces_in_body(front, rear, 0.0, 0.0, 0.0, 0.0, steer, p,
+                                               collision_model)
+    loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, force_x / mass,
+                        force_y / mass)
     longitudinal = np.zeros(4)
     for _ in range(LOAD_TRANSFER_ITERATIONS):
-        longitudinal = _longitudinal_forces(vx, r, pressures, drive_force, loads, p,
-                                            road_friction)
-        previous = total
-        total = longitudinal[0] + longitudinal[1] + longitudinal[2] + longitudinal[3]
-        loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, total / mass,
-                            lateral / mass)
-        if abs(total - previous) < 1e-6:
+        longitudinal = _longitudinal_forces(vx, vy, r, wheel_steer, pressures, drive_force,
+                                            loads, p, road_friction)
+        previous = force_x
+        force_x, force_y, _ = wheel_forces_in_body(
+            front, rear, longitudinal[0], longitudinal[1], longitudinal[2], longitudinal[3],
+            steer, p, collision_model)
+        loads = wheel_loads(mass, p.a, p.b, p.cg_height, p.track_width, force_x / mass,
+                            force_y / mass)
+        if abs(force_x - previous) < 1e-6:
             break
-    longitudinal = _longitudinal_forces(vx, r, pressures, drive_force, loads, p, road_friction)
-    total = longitudinal[0] + longitudinal[1] + longitudinal[2] + longitudinal[3]
-    half = 0.5 * p.track_width
-    moment = -half * (longitudinal[0] - longitudinal[1] + longitudinal[2] - longitudinal[3])
+    longitudinal = _longitudinal_forces(vx, vy, r, wheel_steer, pressures, drive_force, loads,
+                                        p, road_friction)
     alpha_front = slip_angle(vx, vy + p.a * r, steer, slip_model)
     alpha_rear = slip_angle(vx, vy - p.b * r, 0.0, slip_model)
     front, rear = combined_slip_axle_forces(alpha_front, alpha_rear, longitudinal, loads, p,
                                             road_friction)
-    return front, rear, total, moment
+    return wheel_forces_in_body(front, rear, longitudinal[0], longitudinal[1],
+                                longitudinal[2], longitudinal[3], steer, p, collision_model)
 
 
 @jit
@@ -259,22 +316,26 @@ def load_transfer_ratio(roll_angle, roll_rate, lateral_tire_force, params):
 @jit
 def four_dof_derivatives(
     state, steer, pressures, drive_force, force_x, force_y, point_x, point_y, point_z, params,
-    road_friction, slip_model
+    road_friction, slip_model, collision_model=CONSISTENT
 ):
     """Time derivative of a VehicleState under the 4-DOF model (Eqs. 3-6), with braking.
 
     state: VehicleState; steer [rad]: front road-wheel angle; pressures: brake pressures
     (FL, FR, RL, RR) [Pa]; drive_force [N]: traction demand; force_x, force_y [N]: external
-    (impact) force in the body frame at (point_x, point_y, point_z) [m] from the CG, z up.
+    (impact) force in the body frame at (point_x, point_y, point_z) [m] from the CG, z up;
+    collision_model: CONSISTENT or PAPER_LITERAL (the axes of the tire forces).
 
-      M (dvx - vy r)                 = F_x + sum F_xi                                     (3)
-      M (dvy + vx r) - m_R h dp      = F_y + F_yf + F_yr                                  (4)
-      I_zz dr + I_xz dp              = x_A F_y - y_A F_x + a F_yf - b F_yr - sum y_i F_xi  (5)
+      M (dvx - vy r)                 = F_x + T_x                                          (3)
+      M (dvy + vx r) - m_R h dp      = F_y + T_y                                          (4)
+      I_zz dr + I_xz dp              = x_A F_y - y_A F_x + T_z                            (5)
       I_xxs dp + I_xz dr - m_R h (dvy + vx r) = -(h + z_A) F_y + (m_R g h - K_s) phi - D_s p (6)
 
-    with r the yaw rate and p the roll rate; the road's forces are ``tire_forces``. The
-    coupled (vy, r, p) equations share one symmetric mass matrix, solved here in closed
-    form.
+    with r the yaw rate, p the roll rate and (T_x, T_y, T_z) the road's forces and yaw moment
+    (``tire_forces``, ``wheel_forces_in_body``). PAPER_LITERAL gives the printed
+    T_x = sum F_xi, T_y = F_yf + F_yr, T_z = a F_yf - b F_yr - sum y_i F_xi; CONSISTENT turns
+    the front wheels' forces by the steering angle, so T_x also holds -F_yf sin delta and
+    T_z holds a F_yf cos delta (a departure from the paper, docs/design.md). The coupled
+    (vy, r, p) equations share one symmetric mass matrix, solved here in closed form.
     """
     p = params
     mass = p.mass_rolling + p.mass_nonrolling
@@ -285,14 +346,17 @@ def four_dof_derivatives(
     # the road's forces: tire_forces, written out here because the call through it costs
     # 12 % of the whole run (46 against 53 ns per evaluation; numba does not inline it)
     front, rear = axle_forces(vx, vy, r, steer, p, road_friction, slip_model)
-    brake_x = brake_moment = 0.0
     if pressures[0] > 0.0 or pressures[1] > 0.0 or pressures[2] > 0.0 or pressures[3] > 0.0 \
             or drive_force > 0.0:
-        front, rear, brake_x, brake_moment = _tire_forces_with_longitudinal(
-            state, steer, pressures, drive_force, p, road_friction, slip_model, front + rear)
-    dvx = vy * r + (force_x + brake_x) / mass
-    rhs_y = force_y + front + rear - mass * vx * r
-    rhs_z = point_x * force_y - point_y * force_x + p.a * front - p.b * rear + brake_moment
+        tire_x, tire_y, tire_z = _tire_forces_with_longitudinal(
+            state, steer, pressures, drive_force, p, road_friction, slip_model, front, rear,
+            collision_model)
+    else:
+        tire_x, tire_y, tire_z = wheel_forces_in_body(front, rear, 0.0, 0.0, 0.0, 0.0, steer,
+                                                      p, collision_model)
+    dvx = vy * r + (force_x + tire_x) / mass
+    rhs_y = force_y + tire_y - mass * vx * r
+    rhs_z = point_x * force_y - point_y * force_x + tire_z
     rhs_x = (
         -(p.roll_arm + point_z) * force_y
         + (mrh * GRAVITY - p.roll_stiffness) * state.roll_angle

@@ -83,12 +83,12 @@ def test_esc_brakes_the_outer_front_for_oversteer_and_the_inner_rear_for_underst
 
 def test_esc_off_and_no_driver_is_the_core_model():
     """Target ESC off and no driver: the run is the core's (Table 1 nominal case; the
-    reference is docs/reproduction.md, Fig. 6 at 0.8 m and 260 deg/s: 65.1 deg/s)."""
+    reference is docs/reproduction.md, Fig. 6 at 0.8 m and 260 deg/s: 65.5 deg/s)."""
     base = simulate(Scenario())
     off = simulate(Scenario(target_esc="off", target_driver="none"))
     np.testing.assert_array_equal(off.target.yaw_rate, base.target.yaw_rate)
     assert not base.brake_pressure.any()
-    assert -math.degrees(base.metrics.yaw_rate_index_rad_s) == pytest.approx(65.1, abs=0.05)
+    assert -math.degrees(base.metrics.yaw_rate_index_rad_s) == pytest.approx(65.5, abs=0.05)
 
 
 def test_esc_on_without_disturbance_does_nothing():

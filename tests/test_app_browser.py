@@ -62,7 +62,7 @@ def wait_index(driver, previous: float) -> float:
 def test_the_page_loads_with_the_papers_nominal_case(page, tmp_path):
     _, summary = pitsim_run(tmp_path)
     assert page.title == "pitsim: PIT explorer"
-    assert browser.index_shown(page) == index_deg_s(summary)  # -65.96 deg/s
+    assert browser.index_shown(page) == index_deg_s(summary)  # -65.46 deg/s
     assert browser.error_shown(page) == ""
     metrics = browser.run_js(page, "return textOf('metrics');")
     assert "yaw-rate index (post-impact target yaw rate)" in metrics and "deg/s" in metrics

@@ -149,7 +149,7 @@ def test_esc_study_reproduces_the_papers_outcomes(tmp_path):
     assert all(v1[k]["spin_out"] for k in ("mild_esc_off", "severe_esc_on", "severe_esc_off"))
     assert not v1["mild_esc_on"]["spin_out"]
     assert len(first["warnings"]) == 2  # re-contacts more than 1 s after the hit
-    assert v1["severe_esc_on"]["n_contacts"] == 4
+    assert v1["severe_esc_on"]["n_contacts"] == 5
     assert s["mild_esc_on"]["peak_brake_pressure_bar"] > 10
     assert s["mild_esc_off"]["peak_brake_pressure_bar"] == 0
     # the ESC begins with the left side, as the paper's Fig. 11 shows

@@ -22,7 +22,8 @@ def test_tour_notebook_runs(tmp_path):
     last = cells[-1]["outputs"][0]["data"]["text/plain"]
     assert last == "True"  # the reopened study equals the one just run
     share = next(c for c in cells if "groupby" in c.source)["outputs"][0]["data"]["text/plain"]
-    # the ESC-equipped target: hardly any spin-out below 0.55 m, nearly always above 0.65 m
+    # the ESC-equipped target: hardly any spin-out below 0.28 m, nearly always above 0.5 m
+    # (the pursuer rolls on and hits again: docs/esc.md, threshold near an index of 42 deg/s)
     values = [float(v) for v in re.findall(r"\]\s+([0-9.]+)\s*$", share, re.M)]
     assert len(values) == 3
     assert values[0] < 0.1 and values[2] > 0.9

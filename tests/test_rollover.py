@@ -103,7 +103,7 @@ def test_rollover_study_shows_the_high_cg_trend(tmp_path):
             assert lift[("suv", 1.0, mph)]
         speeds = [peak[("suv", mu, mph)] for mph in (40, 50, 60, 70)]
         assert speeds == sorted(speeds)
-    assert lift[("suv", 0.8, 70)] and not lift[("suv", 0.8, 40)]
+    assert lift[("suv", 0.8, 70)] and peak[("suv", 0.8, 70)] > peak[("suv", 0.8, 40)]
     # the spun car slides sideways at about mu_R g: the peaks exceed the quasi-static mu/SSF
     for (vehicle, mu, _), value in peak.items():
         assert value > mu / static_stability_factor(vehicle)

@@ -89,18 +89,28 @@ def test_halving_the_step_changes_index_and_peak_yaw_rate_by_less_than_0_1_perce
 def test_successive_contacts_converge_with_the_step(variant):
     """The same impulses at 1 ms and 5 ms, starting at the same times: the onset is located
     inside the step, and a short compliant recontact (10 ms in the impulsive limit) is
-    resolved by substeps, not by the 5 ms step (2 steps per contact). Measured: times within
-    1.7 ms and impulses within 3 % for the chain of short recontacts of the impulsive limit
-    (0.01 ms and 0.2 % for the nominal shove), peak J within 1e-5."""
+    resolved by substeps, not by the 5 ms step (2 steps per contact). Compared per episode
+    (the chain of short recontacts of the impulsive limit may split one touch into two at
+    1 ms: 95 + 289 N s at 2.838 and 2.854 s against 385 N s at 2.838 s at 5 ms): the same
+    episodes, starting within 2.5 ms, each with its total impulse within 5 %; the first
+    contact the same; peak J within 1e-3."""
     fine = simulate(Scenario(time_step=1e-3, **variant))
     coarse = simulate(Scenario(time_step=5e-3, **variant))
-    assert len(coarse.contacts) == len(fine.contacts) >= 2
-    for a, b in zip(coarse.contacts, fine.contacts, strict=True):
-        assert a.episode == b.episode
-        assert a.time == pytest.approx(b.time, abs=2.5e-3)  # [s]
-        size_a = np.hypot(a.impulse_x, a.impulse_y)
-        size_b = np.hypot(b.impulse_x, b.impulse_y)
-        assert size_a == pytest.approx(size_b, rel=0.05)  # [N s]
+    assert len(coarse.contacts) >= 2 and len(fine.contacts) >= 2
+
+    def episodes(result):
+        out = {}
+        for c in result.contacts:
+            start, total = out.get(c.episode, (c.time, 0.0))
+            out[c.episode] = (start, total + np.hypot(c.impulse_x, c.impulse_y))
+        return out
+
+    a, b = episodes(coarse), episodes(fine)
+    assert a.keys() == b.keys()
+    for episode in a:
+        assert a[episode][0] == pytest.approx(b[episode][0], abs=2.5e-3)  # [s]
+        assert a[episode][1] == pytest.approx(b[episode][1], rel=0.05)  # [N s]
+    assert coarse.contacts[0].time == pytest.approx(fine.contacts[0].time, abs=2.5e-3)
     assert coarse.metrics.peak_j_m_s == pytest.approx(fine.metrics.peak_j_m_s, rel=1e-3)
 
 

@@ -119,12 +119,33 @@ def test_throttle_is_a_power_source():
     assert "energy_gained_without_power" not in m.invalid_reasons
 
 
+# a case of the property test: 127 mph, the pursuer starting beside the target and steering at
+# 1250 deg/s, a fully plastic hit and a recontact softened to 0.5 s (recontact_duration)
+DEEP_OVERLAP = {"speed": 56.56, "lateral_clearance": 1.6, "steering_rate": 1251.4,
+                "steer_start": 2.14, "restitution": 0.0, "tangential_ratio": 0.226,
+                "road_friction": 1.365, "collision_duration": 0.0, "target_impact_offset": 0.0,
+                "pursuer_impact_offset": 0.527, "side": "left", "impact_tire_law": "saturated",
+                "slip_model": "paper", "pursuer_start_x": 0.0, "target_throttle": 1.03,
+                "duration_after_contact": 2.0, "pursuer_vehicle": "suv",
+                "separation_distance": 0.76, "recontact_duration": 0.5}
+
+
 def test_overlap_beyond_the_crush_limit_is_flagged():
-    result = simulate(Scenario(speed=10, restitution=0.1))
+    result = simulate(Scenario(**DEEP_OVERLAP))
     m = result.metrics
     assert m.max_overlap_m == pytest.approx(max(0.0, -result.gap.min()), abs=1e-12)
     assert m.max_overlap_m > measures.CRUSH_LIMIT
     assert "overlap_beyond_crush_limit" in m.invalid_reasons
+
+
+def test_a_plastic_hit_no_longer_passes_through():
+    """issue 10's overlap example (speed 10 m/s, e = 0.1) overlapped by more than 0.5 m: for
+    e < 0.135 the compliant recontact had no stiffness (0/0), so the pursuer's nose went
+    0.47 m into the target's rear with no force. Now the shove pushes (its critically damped
+    stiffness) and the overlap stays within the crush limit."""
+    m = simulate(Scenario(speed=10, restitution=0.1)).metrics
+    assert m.n_impulses >= 2 and m.max_overlap_m < measures.CRUSH_LIMIT  # [m]
+    assert m.valid
 
 
 def test_single_run_and_batch_give_the_same_validity():

@@ -328,3 +328,27 @@ def test_metrics_record_is_declared_once():
     """The validity is a field of the one metrics record, in the core's order."""
     assert [f for f in Metrics.__dataclass_fields__][-1] == "validity"
     assert measures.RunSummary._fields[-1] == "validity"
+
+
+def test_a_window_that_turns_or_slides_too_far_is_flagged(sedan_params):
+    """The collision window keeps the contact geometry of its first instant (docs/design.md,
+    'Where the collision window is valid'): a relative heading change beyond 20 deg, or the
+    contact point sliding more than 0.5 m along the other body within the window, flags the
+    run. The nominal window turns by 4 deg and slides by a few cm."""
+    from pitsim.core.engine import CONTACT_FIELDS
+
+    nominal = simulate().contacts[0]
+    row = np.array([float(getattr(nominal, f)) if f != "model" else 0.0
+                    for f in CONTACT_FIELDS])
+    assert measures.window_checks(row, sedan_params, sedan_params) == 0
+    field = {f: i for i, f in enumerate(CONTACT_FIELDS)}
+    turned = row.copy()  # the pursuer's yaw rate 4 rad/s more after a 0.1 s window: 23 deg
+    turned[field["pursuer_post_yaw_rate"]] += 8.0
+    assert measures.window_checks(turned, sedan_params, sedan_params) == measures.INVALID_WINDOW
+    slid = row.copy()  # the target 6 m/s faster along its side (t) before and after: 0.6 m
+    slid[field["target_pre_vx"]] += 6.0
+    slid[field["target_post_vx"]] += 6.0
+    assert measures.window_checks(slid, sedan_params, sedan_params) == measures.INVALID_WINDOW
+    impulsive = row.copy()
+    impulsive[field["duration"]] = 0.0
+    assert measures.window_checks(impulsive, sedan_params, sedan_params) == 0

@@ -1,5 +1,10 @@
 """Existing scenarios give the results recorded before the engine was split into stages and
-the scenario features of issue 9 were added (tests/reference_cases.py)."""
+the scenario features of issue 9 were added (tests/reference_cases.py).
+
+They run with ``integration = "fixed"`` (every RK4 step time_step, the speed-ups of issue 12
+off): that path is kept bit for bit, so this test stays exact (1e-12) and guards the path the
+accuracy reference of the fast default is recorded on (tests/speed_reference.py). The fast
+default is compared against that reference at 1e-3 (tests/test_speed_reference.py)."""
 
 import json
 
@@ -24,7 +29,7 @@ def _close(actual, expected, where):
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_existing_scenarios_are_unchanged(name, explicit_speed):
     """Every recorded result, also with pursuer_speed = speed given explicitly."""
-    scenario = scenario_of(name, AFTER_KEY)
+    scenario = scenario_of(name, AFTER_KEY).model_copy(update={"integration": "fixed"})
     if explicit_speed:
         scenario = scenario.model_copy(update={"pursuer_speed": scenario.speed})
     got = fingerprint(simulate(scenario))

@@ -278,6 +278,7 @@ PursuerAfterContact = Literal["continue", "hold", "release", "brake", "evade"]
 RENAMED_KEYS = {"pursuer_steering_after_contact": "pursuer_after_contact"}
 OnOff = Literal["off", "on"]
 DriverKind = Literal["none", "skilled", "panic"]
+Integration = Literal["fast", "fixed"]
 
 
 TABLE_COLUMNS = {  # column: (unit given, SI unit, lower, upper bound in the given unit)
@@ -432,6 +433,11 @@ class Scenario(_Model):
     pursuer_vehicle: FileKey = Field("big_sedan", description="preset name or vehicle TOML file")
     time_step: Seconds = Field(2.5e-3, ge=MIN_TIME_STEP, le=0.01, description=(
         "RK4 integration step (divide control_period by it; docs/performance.md)"))
+    integration: Integration = Field("fast", description=(
+        "fast: after the first contact, RK4 steps of up to 4 x time_step (10 ms at most) where "
+        "no contact force is possible and no controller updates, the samples still every "
+        "time_step; fixed: every RK4 step is time_step (the reference path; "
+        "docs/performance.md)"))
     output_interval: Seconds = Field(0.01, ge=0, le=1, description=(
         "sampling of timeseries.csv (0: every integration step, else at least time_step)"))
     separation_distance: Meters = Field(0.02, gt=0, le=1, description=(

@@ -48,6 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import xarray as xr
 
 MAX_CONTACTS = 200
+COARSE_STEPS = 4  # integration = "fast": steps of time_step merged at most (core.engine)
 
 
 class SimulationError(RuntimeError):
@@ -285,7 +286,8 @@ def core_inputs(scenario: Scenario, target: Vehicle, pursuer: Vehicle):
         pursuer_start_x=math.nan if scenario.pursuer_start_x is None
         else scenario.pursuer_start_x,
         reaction_delay=scenario.pursuer_reaction_delay,
-        evade_angle=scenario.pursuer_evade_angle)
+        evade_angle=scenario.pursuer_evade_angle,
+        coarse_steps=COARSE_STEPS if scenario.integration == "fast" else 1)
     coefficients = ImpactCoefficients(scenario.restitution, scenario.tangential_ratio,
                                       scenario.collision_duration)
     options = ModelOptions(

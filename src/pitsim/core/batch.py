@@ -61,8 +61,8 @@ def unpack_case(r):
     """The core inputs of a packed row, with the types of a single run."""
     maneuver = ManeuverParams(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], int(r[8]), r[9],
                               r[10], r[11], r[12], int(r[13]), r[14], r[15], r[16], r[17],
-                              r[18], r[19], r[20], r[21], r[22])
-    o = 23
+                              r[18], r[19], r[20], r[21], r[22], int(r[23]))
+    o = 24
     coefficients = ImpactCoefficients(r[o], r[o + 1], r[o + 2])
     o += 3
     target = _vehicle(r, o)

@@ -86,6 +86,7 @@ STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
 CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
+MAX_COARSE_STEP = 0.01  # [s], the longest merged RK4 step (_coarse_step)
 
 
 class ContactRow(NamedTuple):
@@ -166,6 +167,8 @@ class ManeuverParams(NamedTuple):
     pursuer_start_x: float  # pursuer CG ahead of the target CG at t = 0 [m]; NaN: aligned
     reaction_delay: float  # pursuer: first contact to braking / evading [s]
     evade_angle: float  # steering-wheel angle of the evasion, away from the target [rad]
+    coarse_steps: int  # 1: every RK4 step is time_step; n > 1: up to n steps merged into one
+    # where no contact force is possible and no controller updates (_coarse_step)
 
 
 class RunOutput(NamedTuple):
@@ -414,6 +417,26 @@ def _closing_speed_bound(y, target_params, pursuer_params):
 
 
 @jit
+def _relative_speed_bound(y, target_params, pursuer_params):
+    """An upper bound [m/s] of the relative speed of any point of one outline against any
+    point of the other: |V1 - V2| of the CGs (global frame) plus |yaw rate| x the farthest
+    corner of each car; the gap changes no faster than this."""
+    target, pursuer = _unpack(y)
+    r1 = np.hypot(max(target_params.a + target_params.front_overhang,
+                      target_params.b + target_params.rear_overhang), target_params.half_width)
+    r2 = np.hypot(max(pursuer_params.a + pursuer_params.front_overhang,
+                      pursuer_params.b + pursuer_params.rear_overhang),
+                  pursuer_params.half_width)
+    c1 = cos(target.heading)
+    s1 = sin(target.heading)
+    c2 = cos(pursuer.heading)
+    s2 = sin(pursuer.heading)
+    dx = (c1 * target.vx - s1 * target.vy) - (c2 * pursuer.vx - s2 * pursuer.vy)
+    dy = (s1 * target.vx + c1 * target.vy) - (s2 * pursuer.vx + c2 * pursuer.vy)
+    return np.hypot(dx, dy) + abs(target.yaw_rate) * r1 + abs(pursuer.yaw_rate) * r2
+
+
+@jit
 def _relative_point_velocity(y, px, py, nx, ny):
     """Normal and tangential velocity [m/s] of the target's point at (px, py) relative to the
     pursuer's (global frame; normal n from the pursuer into the target, t = (-ny, nx))."""
@@ -515,6 +538,17 @@ def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_pa
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; start,
     middle, end: both cars' inputs (_car_inputs) at the beginning, middle and end of the step
     (the controllers' outputs held, the tables following time)."""
+    t0, p0, a, b = _pair_stages(y, h, crush, start, middle, end, scenario, coefficients,
+                                target_params, pursuer_params, options)
+    return _pack(_rk4_sum(t0, a[0], a[1], a[2], a[3], h),
+                 _rk4_sum(p0, b[0], b[1], b[2], b[3], h))
+
+
+@jit
+def _pair_stages(y, h, crush, start, middle, end, scenario, coefficients, target_params,
+                 pursuer_params, options):
+    """Both cars' states at the start of an RK4 step and the four stage derivatives of each
+    (target a, pursuer b), as _pair_rk4 uses them."""
     t0, p0 = _unpack(y)
     a1, b1 = _pair_derivatives(t0, p0, start, crush, scenario, coefficients, target_params,
                                pursuer_params, options)
@@ -524,7 +558,87 @@ def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_pa
                                scenario, coefficients, target_params, pursuer_params, options)
     a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, crush, scenario,
                                coefficients, target_params, pursuer_params, options)
-    return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
+    return t0, p0, (a1, a2, a3, a4), (b1, b2, b3, b4)
+
+
+@jit
+def _rk4_dense(s, k, h, theta):
+    """The state a fraction theta of an RK4 step h after s, from the step's stages k: the
+    continuous extension of order 3 of the classical RK4 (Hairer, Norsett & Wanner, Solving
+    ODEs I, 2nd ed., Sec. II.6, Eq. 6.7); theta = 1 is the step itself."""
+    c1 = h * theta * (1.0 - theta * (1.5 - theta * (2.0 / 3.0)))
+    c2 = h * theta * theta * (1.0 - theta * (2.0 / 3.0))
+    c4 = h * theta * theta * (theta * (2.0 / 3.0) - 0.5)
+    k1, k2, k3, k4 = k
+    return VehicleState(
+        s.X + c1 * k1.X + c2 * (k2.X + k3.X) + c4 * k4.X,
+        s.Y + c1 * k1.Y + c2 * (k2.Y + k3.Y) + c4 * k4.Y,
+        s.heading + c1 * k1.heading + c2 * (k2.heading + k3.heading) + c4 * k4.heading,
+        s.vx + c1 * k1.vx + c2 * (k2.vx + k3.vx) + c4 * k4.vx,
+        s.vy + c1 * k1.vy + c2 * (k2.vy + k3.vy) + c4 * k4.vy,
+        s.yaw_rate + c1 * k1.yaw_rate + c2 * (k2.yaw_rate + k3.yaw_rate) + c4 * k4.yaw_rate,
+        s.roll_rate + c1 * k1.roll_rate + c2 * (k2.roll_rate + k3.roll_rate)
+        + c4 * k4.roll_rate,
+        s.roll_angle + c1 * k1.roll_angle + c2 * (k2.roll_angle + k3.roll_angle)
+        + c4 * k4.roll_angle)
+
+
+@jit
+def _coarse_count(t, t_end, next_control, gap, crush, active, y, k, n_max, scenario,
+                  target_params, pursuer_params):
+    """How many steps of time_step the next RK4 step may merge (1: none): at most
+    ``coarse_steps`` and MAX_COARSE_STEP, ending by t_end and by the next controller update,
+    and only while no contact is open and no contact force is possible within it (the gap
+    cannot close at twice the bound of the relative speed, _relative_speed_bound)."""
+    dt = scenario.time_step
+    m = min(scenario.coarse_steps, int(MAX_COARSE_STEP / dt + 1e-9), n_max - 3 - k)
+    if m <= 1 or active:
+        return 1
+    bound = _relative_speed_bound(y, target_params, pursuer_params)
+    while m > 1:
+        end = t + m * dt
+        if end <= t_end + 1e-12 and end <= next_control + 1e-12 \
+                and gap + crush > 2.0 * m * dt * bound + 1e-3:
+            return m
+        m -= 1
+    return 1
+
+
+@jit
+def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
+                 target_params, pursuer_params, options, tables):
+    """One RK4 step of H = m time_step without contact force (_coarse_count allows it), the m
+    samples inside it recorded every time_step from the step's continuous extension
+    (_rk4_dense), as the fixed-step path records them. Returns (status, k, t, y, gap at the
+    end, whether the outlines were apart by separation_distance at a sample)."""
+    dt = scenario.time_step
+    big = m * dt
+    start = _inputs_at(t, controls, reached, t_first, scenario, target_params, pursuer_params,
+                       tables)
+    middle = _inputs_at(t + 0.5 * big, controls, reached, t_first, scenario, target_params,
+                        pursuer_params, tables)
+    end = _inputs_at(t + big, controls, reached, t_first, scenario, target_params,
+                     pursuer_params, tables)
+    t0, p0, a, b = _pair_stages(y, big, -1.0, start, middle, end, scenario, coefficients,
+                                target_params, pursuer_params, options)
+    separated = False
+    gap = 0.0
+    yj = y
+    for j in range(1, m + 1):
+        theta = j / m
+        yj = _pack(_rk4_dense(t0, a, big, theta), _rk4_dense(p0, b, big, theta))
+        for i in range(16):
+            if not isfinite(yj[i]):
+                return STATUS_NOT_FINITE, k, t, yj, gap, separated
+        tj = t + j * dt
+        gap, _, _, _, _ = _outline_contact_of(yj, target_params, pursuer_params)
+        if gap + crush > scenario.separation_distance:
+            separated = True
+        k += 1
+        target_steer, pressures, drive, steer, _, _ = _inputs_at(
+            tj, controls, reached, t_first, scenario, target_params, pursuer_params, tables)
+        _record(out, k, tj, yj, target_steer, steer, gap, 0.0, pressures, drive)
+    return STATUS_OK, k, t + big, yj, gap, separated
 
 
 # --- 1. pre-impact: both cars on the bicycle model -------------------------------------------
@@ -1021,6 +1135,16 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             controls = _update_controls(controls, out, k, t, y, t_first, scenario,
                                         target_params, pursuer_params, options, esc, driver,
                                         tables)
+        m = _coarse_count(t, t_end, next_control, gap_now, crush, tr.active, y, k, n_max,
+                          scenario, target_params, pursuer_params)
+        if m > 1:
+            status, k, t, y, gap_now, apart = _coarse_step(
+                out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
+                target_params, pursuer_params, options, tables)
+            if status != STATUS_OK:
+                return status, k, tr.n_contacts
+            separated = separated or apart
+            continue
         # while a contact force is possible, RK4 substeps resolve the compliant contact
         # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
         # left to a few steps of 2.5 ms); the state is recorded once per step

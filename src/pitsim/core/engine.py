@@ -87,6 +87,7 @@ STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
 CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
 MAX_COARSE_STEP = 0.01  # [s], the longest merged RK4 step (_coarse_step)
+COARSE_STIFFNESS = 0.1  # a merged step times the fastest tire rate (_tire_rate) at most [-]
 
 
 class ContactRow(NamedTuple):
@@ -588,20 +589,38 @@ def _coarse_count(t, t_end, next_control, gap, crush, active, y, k, n_max, scena
                   target_params, pursuer_params):
     """How many steps of time_step the next RK4 step may merge (1: none): at most
     ``coarse_steps`` and MAX_COARSE_STEP, ending by t_end and by the next controller update,
-    and only while no contact is open and no contact force is possible within it (the gap
-    cannot close at twice the bound of the relative speed, _relative_speed_bound)."""
+    at most COARSE_STIFFNESS over the fastest tire rate of either car (a slow car's tires
+    make its dynamics stiff: RK4's error grows as (step x rate)^4), and only while no
+    contact is open and no contact force is possible within it (the gap cannot close at
+    twice the bound of the relative speed, _relative_speed_bound)."""
     dt = scenario.time_step
     m = min(scenario.coarse_steps, int(MAX_COARSE_STEP / dt + 1e-9), n_max - 3 - k)
     if m <= 1 or active:
         return 1
     bound = _relative_speed_bound(y, target_params, pursuer_params)
+    target, pursuer = _unpack(y)
+    longest = COARSE_STIFFNESS / max(_tire_rate(target.vx, target_params),
+                                     _tire_rate(pursuer.vx, pursuer_params))
     while m > 1:
         end = t + m * dt
-        if end <= t_end + 1e-12 and end <= next_control + 1e-12 \
+        if end <= t_end + 1e-12 and end <= next_control + 1e-12 and m * dt <= longest \
                 and gap + crush > 2.0 * m * dt * bound + 1e-3:
             return m
         m -= 1
     return 1
+
+
+@jit
+def _tire_rate(vx, params):
+    """The fastest rate [1/s] of a car's linear tire dynamics at the speed vx: the lateral
+    (C_f + C_r) / (M vx) and yaw (a^2 C_f + b^2 C_r) / (I_zz vx) eigenvalues of the bicycle
+    model's slip dynamics, which grow as the car slows."""
+    speed = max(abs(vx), 0.1)
+    lateral = (params.cornering_front + params.cornering_rear) \
+        / ((params.mass_rolling + params.mass_nonrolling) * speed)
+    yaw = (params.a * params.a * params.cornering_front
+           + params.b * params.b * params.cornering_rear) / (params.yaw_inertia * speed)
+    return max(lateral, yaw)
 
 
 @jit

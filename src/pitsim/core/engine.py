@@ -385,10 +385,16 @@ NEAR_GAP = 0.5  # [m], beyond this the recorded gap is a lower bound (bounding c
 
 @jit
 def _outline_contact_of(y, target_params, pursuer_params):
+    """_outline_contact of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _outline_contact(target, pursuer, target_params, pursuer_params)
+
+
+@jit
+def _outline_contact(target, pursuer, target_params, pursuer_params):
     """Gap, point and normal of the two outlines (contact.outline_contact). Beyond NEAR_GAP
     the gap is a lower bound (the bounding circles', or a separating axis's): no contact is
     possible there and the point and normal are unused."""
-    target, pursuer = _unpack(y)
     f1 = target_params.a + target_params.front_overhang
     r1 = target_params.b + target_params.rear_overhang
     f2 = pursuer_params.a + pursuer_params.front_overhang
@@ -439,9 +445,15 @@ def _relative_speed_bound(y, target_params, pursuer_params):
 
 @jit
 def _relative_point_velocity(y, px, py, nx, ny):
+    """_point_velocities of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _point_velocities(target, pursuer, px, py, nx, ny)
+
+
+@jit
+def _point_velocities(target, pursuer, px, py, nx, ny):
     """Normal and tangential velocity [m/s] of the target's point at (px, py) relative to the
     pursuer's (global frame; normal n from the pursuer into the target, t = (-ny, nx))."""
-    target, pursuer = _unpack(y)
     u1x, u1y = point_velocity_global(target.X, target.Y, target.heading, target.vx, target.vy,
                                      target.yaw_rate, px, py)
     u2x, u2y = point_velocity_global(pursuer.X, pursuer.Y, pursuer.heading, pursuer.vx,
@@ -453,16 +465,24 @@ def _relative_point_velocity(y, px, py, nx, ny):
 
 @jit
 def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_params):
+    """_contact_force of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _contact_force(target, pursuer, crush, scenario, coefficients, target_params,
+                          pursuer_params)
+
+
+@jit
+def _contact_force(target, pursuer, crush, scenario, coefficients, target_params,
+                   pursuer_params):
     """Compliant contact force on the target, global frame.
 
     Returns (fx, fy [N], normal force [N], px, py [m], nx, ny, gap [m], normal speed [m/s]).
     """
-    gap, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
+    gap, px, py, nx, ny = _outline_contact(target, pursuer, target_params, pursuer_params)
     penetration = -gap - crush
     if penetration <= 0.0:
         return 0.0, 0.0, 0.0, px, py, nx, ny, gap, 0.0
-    target, pursuer = _unpack(y)
-    normal_speed, tangential_speed = _relative_point_velocity(y, px, py, nx, ny)
+    normal_speed, tangential_speed = _point_velocities(target, pursuer, px, py, nx, ny)
     arm1 = (px - target.X) * ny - (py - target.Y) * nx
     arm2 = (px - pursuer.X) * ny - (py - pursuer.Y) * nx
     m_eff = planar_effective_mass(
@@ -485,9 +505,9 @@ def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, ta
     target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = inputs
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
-        fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
-                                                         scenario, coefficients, target_params,
-                                                         pursuer_params)
+        fx, fy, fn, px, py, _, _, _, _ = _contact_force(target, pursuer, crush, scenario,
+                                                       coefficients, target_params,
+                                                       pursuer_params)
     f1x = f1y = x1 = y1 = f2x = f2y = x2 = y2 = 0.0
     if fn > 0.0:
         c1 = cos(target.heading)
@@ -642,22 +662,25 @@ def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, c
                                 target_params, pursuer_params, options)
     separated = False
     gap = 0.0
-    yj = y
+    target = t0
+    pursuer = p0
     for j in range(1, m + 1):
         theta = j / m
-        yj = _pack(_rk4_dense(t0, a, big, theta), _rk4_dense(p0, b, big, theta))
-        for i in range(16):
-            if not isfinite(yj[i]):
-                return STATUS_NOT_FINITE, k, t, yj, gap, separated
+        target = _rk4_dense(t0, a, big, theta)
+        pursuer = _rk4_dense(p0, b, big, theta)
+        for i in range(8):
+            if not (isfinite(target[i]) and isfinite(pursuer[i])):
+                return STATUS_NOT_FINITE, k, t, y, gap, separated
         tj = t + j * dt
-        gap, _, _, _, _ = _outline_contact_of(yj, target_params, pursuer_params)
+        gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
         if gap + crush > scenario.separation_distance:
             separated = True
         k += 1
         target_steer, pressures, drive, steer, _, _ = _inputs_at(
             tj, controls, reached, t_first, scenario, target_params, pursuer_params, tables)
-        _record(out, k, tj, yj, target_steer, steer, gap, 0.0, pressures, drive)
-    return STATUS_OK, k, t + big, yj, gap, separated
+        _record_states(out, k, tj, target, pursuer, target_steer, steer, gap, 0.0, pressures,
+                       drive)
+    return STATUS_OK, k, t + big, _pack(target, pursuer), gap, separated
 
 
 # --- 1. pre-impact: both cars on the bicycle model -------------------------------------------
@@ -747,11 +770,19 @@ def _window_end_state(state, vx, vy, yaw_rate, roll_rate, duration):
 
 @jit
 def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures, drive):
+    target, pursuer = _unpack(y)
+    _record_states(out, k, time, target, pursuer, steer_target, steer_pursuer, gap, force,
+                   pressures, drive)
+
+
+@jit
+def _record_states(out, k, time, target, pursuer, steer_target, steer_pursuer, gap, force,
+                   pressures, drive):
+    """Sample k of a RunOutput."""
     out.time[k] = time
     out.drive_force[k] = drive
     for i in range(4):
         out.brake_pressure[k, i] = pressures[i]
-    target, pursuer = _unpack(y)
     for i in range(8):
         out.target[k, i] = target[i]
         out.pursuer[k, i] = pursuer[i]
@@ -960,6 +991,9 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
         shift = _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario,
                                  target_params, pursuer_params)
     moving = _target_moves(tables)
+    pursuer = _bicycle_state(pre_zp[0], 0.0, pursuer_params, options, shift)
+    target = pursuer
+    last_steer = np.nan
     for i in range(n_pre):
         ti = pre_t[i]
         steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
@@ -967,10 +1001,19 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
         target = VehicleState(pre_zt[i, 0], 0.0, 0.0, scenario.speed, 0.0, 0.0, 0.0, 0.0)
         if moving:
             target = _bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0)
-        y = _pack(target, _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift))
-        gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
-        _record(out, i, ti, y, target_steer, steer, gap, 0.0, NO_BRAKING, 0.0)
-    target, pursuer = _unpack(y)
+        # while only its X changes (driving straight before steer_start) the pursuer's state
+        # is the previous one moved along X: the same numbers without the tire model
+        if steer == last_steer and _same_but_x(pre_zp, i):
+            pursuer = VehicleState(pre_zp[i, 0] + shift, pursuer.Y, pursuer.heading,
+                                   pursuer.vx, pursuer.vy, pursuer.yaw_rate, pursuer.roll_rate,
+                                   pursuer.roll_angle)
+        else:
+            pursuer = _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift)
+        last_steer = steer
+        gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
+        _record_states(out, i, ti, target, pursuer, target_steer, steer, gap, 0.0, NO_BRAKING,
+                       0.0)
+    y = _pack(target, pursuer)
     if outline:
         _, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
         geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
@@ -985,6 +1028,17 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     closing, _ = _relative_point_velocity(y, target.X + target_point_x,
                                           target.Y - side * target_params.half_width, 0.0, side)
     return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
+
+
+@jit
+def _same_but_x(z, i):
+    """Whether row i of bicycle states equals row i - 1 but for X (column 0)."""
+    if i == 0:
+        return False
+    for c in range(1, z.shape[1]):
+        if z[i, c] != z[i - 1, c]:
+            return False
+    return True
 
 
 @inline_jit

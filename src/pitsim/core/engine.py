@@ -87,7 +87,7 @@ STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
 CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
 MAX_COARSE_STEP = 0.01  # [s], the longest merged RK4 step (_coarse_step)
-COARSE_STIFFNESS = 0.1  # a merged step times the fastest tire rate (_tire_rate) at most [-]
+COARSE_STIFFNESS = 0.25  # a merged step times the fastest tire rate (_tire_rate) at most [-]
 
 
 class ContactRow(NamedTuple):
@@ -619,8 +619,8 @@ def _coarse_count(t, t_end, next_control, gap, crush, active, y, k, n_max, scena
         return 1
     bound = _relative_speed_bound(y, target_params, pursuer_params)
     target, pursuer = _unpack(y)
-    longest = COARSE_STIFFNESS / max(_tire_rate(target.vx, target_params),
-                                     _tire_rate(pursuer.vx, pursuer_params))
+    longest = COARSE_STIFFNESS / max(_tire_rate(target.vx, target.vy, target_params),
+                                     _tire_rate(pursuer.vx, pursuer.vy, pursuer_params))
     while m > 1:
         end = t + m * dt
         if end <= t_end + 1e-12 and end <= next_control + 1e-12 and m * dt <= longest \
@@ -631,11 +631,12 @@ def _coarse_count(t, t_end, next_control, gap, crush, active, y, k, n_max, scena
 
 
 @jit
-def _tire_rate(vx, params):
-    """The fastest rate [1/s] of a car's linear tire dynamics at the speed vx: the lateral
-    (C_f + C_r) / (M vx) and yaw (a^2 C_f + b^2 C_r) / (I_zz vx) eigenvalues of the bicycle
-    model's slip dynamics, which grow as the car slows."""
-    speed = max(abs(vx), 0.1)
+def _tire_rate(vx, vy, params):
+    """The fastest rate [1/s] of a car's linear tire dynamics at the speed |v|: the lateral
+    (C_f + C_r) / (M |v|) and yaw (a^2 C_f + b^2 C_r) / (I_zz |v|) eigenvalues of the bicycle
+    model's slip dynamics, which grow as the car slows (a car sliding sideways has saturated
+    tires, whose rate is lower still: |v|, not vx, is the speed that bounds it)."""
+    speed = max(np.hypot(vx, vy), 0.1)
     lateral = (params.cornering_front + params.cornering_rear) \
         / ((params.mass_rolling + params.mass_nonrolling) * speed)
     yaw = (params.a * params.a * params.cornering_front

@@ -995,6 +995,8 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     pursuer = _bicycle_state(pre_zp[0], 0.0, pursuer_params, options, shift)
     target = pursuer
     last_steer = np.nan
+    reusable = False
+    last_dx = last_y = gap = np.nan
     for i in range(n_pre):
         ti = pre_t[i]
         steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
@@ -1011,7 +1013,16 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
         else:
             pursuer = _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift)
         last_steer = steer
-        gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
+        # fast path: while both drive straight with the same relative pose (to 1e-9 m), the
+        # gap is the previous one (the separating-axis test in full is most of this loop)
+        dx = pursuer.X - target.X
+        straight = not moving and pursuer.heading == 0.0
+        if not (scenario.coarse_steps > 1 and straight and reusable
+                and abs(dx - last_dx) < 1e-9 and pursuer.Y == last_y):
+            gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
+        reusable = straight
+        last_dx = dx
+        last_y = pursuer.Y
         _record_states(out, i, ti, target, pursuer, target_steer, steer, gap, 0.0, NO_BRAKING,
                        0.0)
     y = _pack(target, pursuer)

@@ -431,7 +431,10 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
     pending = [int(i) for i in np.flatnonzero(~done)]
     if not pending:
         return
-    _warm_up()
+    # the core is loaded (or compiled) here while the cluster's workers start: they wait
+    # mostly for their own processes, so the two overlap
+    warming = threading.Thread(target=_warm_up, name="pitsim-warm-up", daemon=True)
+    warming.start()
     with _HeldInterrupt() as starting:
         try:
             cluster, client = _connect(scheduler, workers)
@@ -444,6 +447,7 @@ def run_store(store: Path, base: dict, chunk: int, scheduler: str | None = None,
     try:
         if starting.caught:
             raise KeyboardInterrupt
+        warming.join()  # before any task: the workers find the core in numba's cache
         futures = [client.submit(run_chunk, str(store), i, chunk, base, pure=False,
                                  retries=3, key=f"pitsim-chunk-{i}-{time.time_ns()}")
                    for i in pending]

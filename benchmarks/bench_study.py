@@ -85,25 +85,26 @@ def best_of(function, repeats: int = 9, inner: int = 20) -> float:
 
 
 @njit(cache=True)
-def _bare_pair_rk4(y0, steps, h, params, road_friction, slip_model):
-    """The floor: RK4 of two free 4-DOF cars (no contact, no inputs), nothing recorded."""
-    y = y0.copy()
-    k = np.empty((4, 16))
+def _free_rk4(s, h, params, road_friction, slip_model):
+    """One classical RK4 step of a free 4-DOF car (no inputs), on VehicleStates."""
+    def f(x):
+        return four_dof_derivatives(x, 0.0, NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params,
+                                    road_friction, slip_model)
+    k1 = f(s)
+    k2 = f(engine._step(s, k1, 0.5 * h))
+    k3 = f(engine._step(s, k2, 0.5 * h))
+    k4 = f(engine._step(s, k3, h))
+    return engine._rk4_sum(s, k1, k2, k3, k4, h)
+
+
+@njit(cache=True)
+def _bare_pair_rk4(target, pursuer, steps, h, params, road_friction, slip_model):
+    """The floor: RK4 of two free 4-DOF cars (no contact, no inputs), nothing recorded, no
+    heap allocation."""
     for _ in range(steps):
-        for stage in range(4):
-            z = y.copy()
-            if stage > 0:
-                z += (h if stage == 3 else 0.5 * h) * k[stage - 1]
-            for car in range(2):
-                o = 8 * car
-                s = VehicleState(z[o], z[o + 1], z[o + 2], z[o + 3], z[o + 4], z[o + 5],
-                                 z[o + 6], z[o + 7])
-                d = four_dof_derivatives(s, 0.0, NO_BRAKING, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                         params, road_friction, slip_model)
-                for i in range(8):
-                    k[stage, o + i] = d[i]
-        y += h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-    return y
+        target = _free_rk4(target, h, params, road_friction, slip_model)
+        pursuer = _free_rk4(pursuer, h, params, road_friction, slip_model)
+    return target, pursuer
 
 
 def floor_per_case(steps: int) -> float:
@@ -111,10 +112,10 @@ def floor_per_case(steps: int) -> float:
     scenario = Scenario()
     inputs = _engine_inputs(scenario)
     params, options = inputs[2], inputs[4]
-    y0 = np.array([0.0, 0.0, 0.0, scenario.speed, 0.5, 0.8, 0.0, 0.0,
-                   -3.0, -2.0, 0.3, scenario.speed, -0.5, 0.2, 0.0, 0.0])
-    return best_of(lambda: _bare_pair_rk4(y0, steps, 2.5e-3, params, options.road_friction,
-                                          options.slip_model))
+    target = VehicleState(0.0, 0.0, 0.0, scenario.speed, 0.5, 0.8, 0.0, 0.0)
+    pursuer = VehicleState(-3.0, -2.0, 0.3, scenario.speed, -0.5, 0.2, 0.0, 0.0)
+    return best_of(lambda: _bare_pair_rk4(target, pursuer, steps, 2.5e-3, params,
+                                          options.road_friction, options.slip_model))
 
 
 def case_profile() -> dict:
@@ -241,6 +242,7 @@ def main() -> None:
                              "statistics in docs/data/)")
     parser.add_argument("--note", default="", help="a remark for the table (e.g. the load)")
     args = parser.parse_args()
+    sys.stdout.reconfigure(line_buffering=True)  # progress shows also when piped to a file
     r = {"date": datetime.date.today().isoformat(), "note": args.note,
          "machine": f"{os.cpu_count()} cores ({platform.processor() or platform.machine()}), "
                     f"Python {platform.python_version()}"}

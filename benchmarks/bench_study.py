@@ -210,6 +210,9 @@ def table(r: dict) -> str:
         f" one core | {r['floor'] * ms:.3f} ms per case |",
         f"| scipy `solve_ivp` baseline (RK45, plain-Python model), nominal case | "
         f"{r['baseline'] * ms:.1f} ms per case |",
+        f"| one nominal case in the core (fast) against the floor, one core | "
+        f"{fast['run'] / r['floor']:.2f} × the floor, {r['baseline'] / fast['run']:.0f} × "
+        f"faster than the baseline |",
     ]
     mc = r["mc"]
     per_case = mc["wall"] / mc["n"]

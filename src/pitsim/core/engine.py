@@ -86,6 +86,8 @@ STATUS_TOO_MANY_CONTACTS = 4  # more impulses than max_contacts
 
 EVENT_TIME_TOLERANCE = 1e-8  # [s], bisection width for contact instants
 CONTACT_STEPS = 32  # RK4 steps at least per recontact_duration while a contact is possible
+MAX_COARSE_STEP = 0.01  # [s], the longest merged RK4 step (_coarse_step)
+COARSE_STIFFNESS = 0.25  # a merged step times the fastest tire rate (_tire_rate) at most [-]
 
 
 class ContactRow(NamedTuple):
@@ -166,6 +168,8 @@ class ManeuverParams(NamedTuple):
     pursuer_start_x: float  # pursuer CG ahead of the target CG at t = 0 [m]; NaN: aligned
     reaction_delay: float  # pursuer: first contact to braking / evading [s]
     evade_angle: float  # steering-wheel angle of the evasion, away from the target [rad]
+    coarse_steps: int  # 1: every RK4 step is time_step; n > 1: up to n steps merged into one
+    # where no contact force is possible and no controller updates (_coarse_step)
 
 
 class RunOutput(NamedTuple):
@@ -381,10 +385,16 @@ NEAR_GAP = 0.5  # [m], beyond this the recorded gap is a lower bound (bounding c
 
 @jit
 def _outline_contact_of(y, target_params, pursuer_params):
+    """_outline_contact of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _outline_contact(target, pursuer, target_params, pursuer_params)
+
+
+@jit
+def _outline_contact(target, pursuer, target_params, pursuer_params):
     """Gap, point and normal of the two outlines (contact.outline_contact). Beyond NEAR_GAP
     the gap is a lower bound (the bounding circles', or a separating axis's): no contact is
     possible there and the point and normal are unused."""
-    target, pursuer = _unpack(y)
     f1 = target_params.a + target_params.front_overhang
     r1 = target_params.b + target_params.rear_overhang
     f2 = pursuer_params.a + pursuer_params.front_overhang
@@ -414,10 +424,36 @@ def _closing_speed_bound(y, target_params, pursuer_params):
 
 
 @jit
+def _relative_speed_bound(y, target_params, pursuer_params):
+    """An upper bound [m/s] of the relative speed of any point of one outline against any
+    point of the other: |V1 - V2| of the CGs (global frame) plus |yaw rate| x the farthest
+    corner of each car; the gap changes no faster than this."""
+    target, pursuer = _unpack(y)
+    r1 = np.hypot(max(target_params.a + target_params.front_overhang,
+                      target_params.b + target_params.rear_overhang), target_params.half_width)
+    r2 = np.hypot(max(pursuer_params.a + pursuer_params.front_overhang,
+                      pursuer_params.b + pursuer_params.rear_overhang),
+                  pursuer_params.half_width)
+    c1 = cos(target.heading)
+    s1 = sin(target.heading)
+    c2 = cos(pursuer.heading)
+    s2 = sin(pursuer.heading)
+    dx = (c1 * target.vx - s1 * target.vy) - (c2 * pursuer.vx - s2 * pursuer.vy)
+    dy = (s1 * target.vx + c1 * target.vy) - (s2 * pursuer.vx + c2 * pursuer.vy)
+    return np.hypot(dx, dy) + abs(target.yaw_rate) * r1 + abs(pursuer.yaw_rate) * r2
+
+
+@jit
 def _relative_point_velocity(y, px, py, nx, ny):
+    """_point_velocities of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _point_velocities(target, pursuer, px, py, nx, ny)
+
+
+@jit
+def _point_velocities(target, pursuer, px, py, nx, ny):
     """Normal and tangential velocity [m/s] of the target's point at (px, py) relative to the
     pursuer's (global frame; normal n from the pursuer into the target, t = (-ny, nx))."""
-    target, pursuer = _unpack(y)
     u1x, u1y = point_velocity_global(target.X, target.Y, target.heading, target.vx, target.vy,
                                      target.yaw_rate, px, py)
     u2x, u2y = point_velocity_global(pursuer.X, pursuer.Y, pursuer.heading, pursuer.vx,
@@ -429,16 +465,24 @@ def _relative_point_velocity(y, px, py, nx, ny):
 
 @jit
 def _compliant_force(y, crush, scenario, coefficients, target_params, pursuer_params):
+    """_contact_force of the packed state y."""
+    target, pursuer = _unpack(y)
+    return _contact_force(target, pursuer, crush, scenario, coefficients, target_params,
+                          pursuer_params)
+
+
+@jit
+def _contact_force(target, pursuer, crush, scenario, coefficients, target_params,
+                   pursuer_params):
     """Compliant contact force on the target, global frame.
 
     Returns (fx, fy [N], normal force [N], px, py [m], nx, ny, gap [m], normal speed [m/s]).
     """
-    gap, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
+    gap, px, py, nx, ny = _outline_contact(target, pursuer, target_params, pursuer_params)
     penetration = -gap - crush
     if penetration <= 0.0:
         return 0.0, 0.0, 0.0, px, py, nx, ny, gap, 0.0
-    target, pursuer = _unpack(y)
-    normal_speed, tangential_speed = _relative_point_velocity(y, px, py, nx, ny)
+    normal_speed, tangential_speed = _point_velocities(target, pursuer, px, py, nx, ny)
     arm1 = (px - target.X) * ny - (py - target.Y) * nx
     arm2 = (px - pursuer.X) * ny - (py - pursuer.Y) * nx
     m_eff = planar_effective_mass(
@@ -461,9 +505,9 @@ def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, ta
     target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = inputs
     fx = fy = fn = px = py = 0.0
     if crush >= 0.0:
-        fx, fy, fn, px, py, _, _, _, _ = _compliant_force(_pack(target, pursuer), crush,
-                                                         scenario, coefficients, target_params,
-                                                         pursuer_params)
+        fx, fy, fn, px, py, _, _, _, _ = _contact_force(target, pursuer, crush, scenario,
+                                                       coefficients, target_params,
+                                                       pursuer_params)
     f1x = f1y = x1 = y1 = f2x = f2y = x2 = y2 = 0.0
     if fn > 0.0:
         c1 = cos(target.heading)
@@ -515,6 +559,17 @@ def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_pa
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; start,
     middle, end: both cars' inputs (_car_inputs) at the beginning, middle and end of the step
     (the controllers' outputs held, the tables following time)."""
+    t0, p0, a, b = _pair_stages(y, h, crush, start, middle, end, scenario, coefficients,
+                                target_params, pursuer_params, options)
+    return _pack(_rk4_sum(t0, a[0], a[1], a[2], a[3], h),
+                 _rk4_sum(p0, b[0], b[1], b[2], b[3], h))
+
+
+@jit
+def _pair_stages(y, h, crush, start, middle, end, scenario, coefficients, target_params,
+                 pursuer_params, options):
+    """Both cars' states at the start of an RK4 step and the four stage derivatives of each
+    (target a, pursuer b), as _pair_rk4 uses them."""
     t0, p0 = _unpack(y)
     a1, b1 = _pair_derivatives(t0, p0, start, crush, scenario, coefficients, target_params,
                                pursuer_params, options)
@@ -524,7 +579,109 @@ def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_pa
                                scenario, coefficients, target_params, pursuer_params, options)
     a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, crush, scenario,
                                coefficients, target_params, pursuer_params, options)
-    return _pack(_rk4_sum(t0, a1, a2, a3, a4, h), _rk4_sum(p0, b1, b2, b3, b4, h))
+    return t0, p0, (a1, a2, a3, a4), (b1, b2, b3, b4)
+
+
+@jit
+def _rk4_dense(s, k, h, theta):
+    """The state a fraction theta of an RK4 step h after s, from the step's stages k: the
+    continuous extension of order 3 of the classical RK4 (Hairer, Norsett & Wanner, Solving
+    ODEs I, 2nd ed., Sec. II.6, Eq. 6.7); theta = 1 is the step itself."""
+    c1 = h * theta * (1.0 - theta * (1.5 - theta * (2.0 / 3.0)))
+    c2 = h * theta * theta * (1.0 - theta * (2.0 / 3.0))
+    c4 = h * theta * theta * (theta * (2.0 / 3.0) - 0.5)
+    k1, k2, k3, k4 = k
+    return VehicleState(
+        s.X + c1 * k1.X + c2 * (k2.X + k3.X) + c4 * k4.X,
+        s.Y + c1 * k1.Y + c2 * (k2.Y + k3.Y) + c4 * k4.Y,
+        s.heading + c1 * k1.heading + c2 * (k2.heading + k3.heading) + c4 * k4.heading,
+        s.vx + c1 * k1.vx + c2 * (k2.vx + k3.vx) + c4 * k4.vx,
+        s.vy + c1 * k1.vy + c2 * (k2.vy + k3.vy) + c4 * k4.vy,
+        s.yaw_rate + c1 * k1.yaw_rate + c2 * (k2.yaw_rate + k3.yaw_rate) + c4 * k4.yaw_rate,
+        s.roll_rate + c1 * k1.roll_rate + c2 * (k2.roll_rate + k3.roll_rate)
+        + c4 * k4.roll_rate,
+        s.roll_angle + c1 * k1.roll_angle + c2 * (k2.roll_angle + k3.roll_angle)
+        + c4 * k4.roll_angle)
+
+
+@jit
+def _coarse_count(t, t_end, next_control, gap, crush, active, y, k, n_max, scenario,
+                  target_params, pursuer_params):
+    """How many steps of time_step the next RK4 step may merge (1: none): at most
+    ``coarse_steps`` and MAX_COARSE_STEP, ending by t_end and by the next controller update,
+    at most COARSE_STIFFNESS over the fastest tire rate of either car (a slow car's tires
+    make its dynamics stiff: RK4's error grows as (step x rate)^4), and only while no
+    contact is open and no contact force is possible within it (the gap cannot close at
+    twice the bound of the relative speed, _relative_speed_bound)."""
+    dt = scenario.time_step
+    m = min(scenario.coarse_steps, int(MAX_COARSE_STEP / dt + 1e-9), n_max - 3 - k)
+    if m <= 1 or active:
+        return 1
+    bound = _relative_speed_bound(y, target_params, pursuer_params)
+    target, pursuer = _unpack(y)
+    longest = COARSE_STIFFNESS / max(_tire_rate(target.vx, target.vy, target_params),
+                                     _tire_rate(pursuer.vx, pursuer.vy, pursuer_params))
+    while m > 1:
+        end = t + m * dt
+        if end <= t_end + 1e-12 and end <= next_control + 1e-12 and m * dt <= longest \
+                and gap + crush > 2.0 * m * dt * bound + 1e-3:
+            return m
+        m -= 1
+    return 1
+
+
+@jit
+def _tire_rate(vx, vy, params):
+    """The fastest rate [1/s] of a car's linear tire dynamics at the speed |v|: the lateral
+    (C_f + C_r) / (M |v|) and yaw (a^2 C_f + b^2 C_r) / (I_zz |v|) eigenvalues of the bicycle
+    model's slip dynamics, which grow as the car slows (a car sliding sideways has saturated
+    tires, whose rate is lower still: |v|, not vx, is the speed that bounds it)."""
+    speed = max(np.hypot(vx, vy), 0.1)
+    lateral = (params.cornering_front + params.cornering_rear) \
+        / ((params.mass_rolling + params.mass_nonrolling) * speed)
+    yaw = (params.a * params.a * params.cornering_front
+           + params.b * params.b * params.cornering_rear) / (params.yaw_inertia * speed)
+    return max(lateral, yaw)
+
+
+@jit
+def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
+                 target_params, pursuer_params, options, tables):
+    """One RK4 step of H = m time_step without contact force (_coarse_count allows it), the m
+    samples inside it recorded every time_step from the step's continuous extension
+    (_rk4_dense), as the fixed-step path records them. Returns (status, k, t, y, gap at the
+    end, whether the outlines were apart by separation_distance at a sample)."""
+    dt = scenario.time_step
+    big = m * dt
+    start = _inputs_at(t, controls, reached, t_first, scenario, target_params, pursuer_params,
+                       tables)
+    middle = _inputs_at(t + 0.5 * big, controls, reached, t_first, scenario, target_params,
+                        pursuer_params, tables)
+    end = _inputs_at(t + big, controls, reached, t_first, scenario, target_params,
+                     pursuer_params, tables)
+    t0, p0, a, b = _pair_stages(y, big, -1.0, start, middle, end, scenario, coefficients,
+                                target_params, pursuer_params, options)
+    separated = False
+    gap = 0.0
+    target = t0
+    pursuer = p0
+    for j in range(1, m + 1):
+        theta = j / m
+        target = _rk4_dense(t0, a, big, theta)
+        pursuer = _rk4_dense(p0, b, big, theta)
+        for i in range(8):
+            if not (isfinite(target[i]) and isfinite(pursuer[i])):
+                return STATUS_NOT_FINITE, k, t, y, gap, separated
+        tj = t + j * dt
+        gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
+        if gap + crush > scenario.separation_distance:
+            separated = True
+        k += 1
+        target_steer, pressures, drive, steer, _, _ = _inputs_at(
+            tj, controls, reached, t_first, scenario, target_params, pursuer_params, tables)
+        _record_states(out, k, tj, target, pursuer, target_steer, steer, gap, 0.0, pressures,
+                       drive)
+    return STATUS_OK, k, t + big, _pack(target, pursuer), gap, separated
 
 
 # --- 1. pre-impact: both cars on the bicycle model -------------------------------------------
@@ -614,11 +771,19 @@ def _window_end_state(state, vx, vy, yaw_rate, roll_rate, duration):
 
 @jit
 def _record(out, k, time, y, steer_target, steer_pursuer, gap, force, pressures, drive):
+    target, pursuer = _unpack(y)
+    _record_states(out, k, time, target, pursuer, steer_target, steer_pursuer, gap, force,
+                   pressures, drive)
+
+
+@jit
+def _record_states(out, k, time, target, pursuer, steer_target, steer_pursuer, gap, force,
+                   pressures, drive):
+    """Sample k of a RunOutput."""
     out.time[k] = time
     out.drive_force[k] = drive
     for i in range(4):
         out.brake_pressure[k, i] = pressures[i]
-    target, pursuer = _unpack(y)
     for i in range(8):
         out.target[k, i] = target[i]
         out.pursuer[k, i] = pursuer[i]
@@ -827,6 +992,11 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
         shift = _alignment_shift(pre_zt[n_pre - 1], pre_zp[n_pre - 1], scenario,
                                  target_params, pursuer_params)
     moving = _target_moves(tables)
+    pursuer = _bicycle_state(pre_zp[0], 0.0, pursuer_params, options, shift)
+    target = pursuer
+    last_steer = np.nan
+    reusable = False
+    last_dx = last_y = gap = np.nan
     for i in range(n_pre):
         ti = pre_t[i]
         steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
@@ -834,10 +1004,28 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
         target = VehicleState(pre_zt[i, 0], 0.0, 0.0, scenario.speed, 0.0, 0.0, 0.0, 0.0)
         if moving:
             target = _bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0)
-        y = _pack(target, _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift))
-        gap, _, _, _, _ = _outline_contact_of(y, target_params, pursuer_params)
-        _record(out, i, ti, y, target_steer, steer, gap, 0.0, NO_BRAKING, 0.0)
-    target, pursuer = _unpack(y)
+        # while only its X changes (driving straight before steer_start) the pursuer's state
+        # is the previous one moved along X: the same numbers without the tire model
+        if steer == last_steer and _same_but_x(pre_zp, i):
+            pursuer = VehicleState(pre_zp[i, 0] + shift, pursuer.Y, pursuer.heading,
+                                   pursuer.vx, pursuer.vy, pursuer.yaw_rate, pursuer.roll_rate,
+                                   pursuer.roll_angle)
+        else:
+            pursuer = _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift)
+        last_steer = steer
+        # fast path: while both drive straight with the same relative pose (to 1e-9 m), the
+        # gap is the previous one (the separating-axis test in full is most of this loop)
+        dx = pursuer.X - target.X
+        straight = not moving and pursuer.heading == 0.0
+        if not (scenario.coarse_steps > 1 and straight and reusable
+                and abs(dx - last_dx) < 1e-9 and pursuer.Y == last_y):
+            gap, _, _, _, _ = _outline_contact(target, pursuer, target_params, pursuer_params)
+        reusable = straight
+        last_dx = dx
+        last_y = pursuer.Y
+        _record_states(out, i, ti, target, pursuer, target_steer, steer, gap, 0.0, NO_BRAKING,
+                       0.0)
+    y = _pack(target, pursuer)
     if outline:
         _, px, py, nx, ny = _outline_contact_of(y, target_params, pursuer_params)
         geometry = _geometric_contact(y, px, py, nx, ny, scenario.impact_height)
@@ -852,6 +1040,17 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     closing, _ = _relative_point_velocity(y, target.X + target_point_x,
                                           target.Y - side * target_params.half_width, 0.0, side)
     return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
+
+
+@jit
+def _same_but_x(z, i):
+    """Whether row i of bicycle states equals row i - 1 but for X (column 0)."""
+    if i == 0:
+        return False
+    for c in range(1, z.shape[1]):
+        if z[i, c] != z[i - 1, c]:
+            return False
+    return True
 
 
 @inline_jit
@@ -1021,6 +1220,16 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             controls = _update_controls(controls, out, k, t, y, t_first, scenario,
                                         target_params, pursuer_params, options, esc, driver,
                                         tables)
+        m = _coarse_count(t, t_end, next_control, gap_now, crush, tr.active, y, k, n_max,
+                          scenario, target_params, pursuer_params)
+        if m > 1:
+            status, k, t, y, gap_now, apart = _coarse_step(
+                out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
+                target_params, pursuer_params, options, tables)
+            if status != STATUS_OK:
+                return status, k, tr.n_contacts
+            separated = separated or apart
+            continue
         # while a contact force is possible, RK4 substeps resolve the compliant contact
         # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
         # left to a few steps of 2.5 ms); the state is recorded once per step

@@ -252,8 +252,8 @@ def _check_run(result, window_flagged):
         levers = contact_levers(g, result.target_vehicle.params(),
                                 result.pursuer_vehicle.params(), CONSISTENT)
         slide = [contact_relative_velocity(
-            [getattr(first, f"target_{when}_{q}") for q in MOTION],
-            [getattr(first, f"pursuer_{when}_{q}") for q in MOTION], g, theta2, *levers)[1]
+            tuple(getattr(first, f"target_{when}_{q}") for q in MOTION),
+            tuple(getattr(first, f"pursuer_{when}_{q}") for q in MOTION), g, theta2, *levers)[1]
             for when, theta2 in (("pre", g.theta2), ("post", g.theta2 + turn))]
         slid = 0.5 * first.duration * abs(sum(slide))  # [m]
         assert abs(turn) > measures.WINDOW_TURN_LIMIT or slid > measures.WINDOW_SLIDE_LIMIT

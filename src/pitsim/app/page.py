@@ -48,6 +48,8 @@ PINNED_COLOR = "#6b6b6b"
 CARS = ["target", "pursuer"]
 TOP_FRAME = (1165, 330)  # [px] the top view's frame in a 1600 px wide window, until known
 FRAME_STEP = 2  # frames per player tick: 0.02 s of the run every 40 ms, half speed
+TS_COLUMNS = 2  # the time series' grid
+TS_FRAME_HEIGHT = 125  # [px] of each time series' plotting area
 
 STYLE = """
 .pitsim-error {color: #b00020; font-weight: bold; font-family: monospace; font-size: 14px;
@@ -88,6 +90,38 @@ def equal_scale_ranges(x, y, aspect: float, margin: float = 0.05):
     dx, dy = max(dx, dy * aspect), max(dy, dx / aspect)
     cx, cy = 0.5 * (x_low + x_high), 0.5 * (y_low + y_high)
     return (cx - dx / 2, cx + dx / 2), (cy - dy / 2, cy + dy / 2)
+
+
+def _lean(fig) -> None:
+    """Fewer things for the browser to paint: no minor ticks. Bokeh 3.9 reads the CSS
+    variables of every axis, grid, title and legend at each paint and rewrites each
+    renderer's position first (docs/performance.md), so the plots carry no Bokeh title or
+    legend (HTML above them instead) and the time series one time axis per column."""
+    for axis in (*fig.xaxis, *fig.yaxis):
+        axis.minor_tick_line_color = None
+
+
+def _small(data: dict) -> dict:
+    """The outlines' columns (lists of 2-5 corners each) as plain lists: Bokeh sends every
+    numpy array as a binary buffer of its own, two websocket frames each (87 buffers a
+    change with arrays, 15 with lists); a few corners are cheaper as JSON."""
+    return {k: [np.asarray(a).tolist() for a in v]
+            if v and isinstance(v[0], np.ndarray) else v for k, v in data.items()}
+
+
+def _swatch(color: str, style: str = "solid", width: int = 2, text: str = "") -> str:
+    return (f"<span style='display:inline-block;width:22px;vertical-align:middle;"
+            f"border-top:{width}px {style} {color};margin:0 4px 0 12px'></span>{text}")
+
+
+def _top_view_legend() -> str:
+    """The top view's title and legend, as HTML above it (not a Bokeh legend: _lean)."""
+    return ("<span style='font-size:12px'><b>Top view</b>: outlines every 0.25 s"
+            + _swatch(TARGET_COLOR, "dashed", 2, "target CG path")
+            + _swatch(PURSUER_COLOR, "dashed", 2, "pursuer CG path")
+            + _swatch(TARGET_COLOR, "solid", 5, "front bumper")
+            + f"<span style='color:{CONTACT_COLOR};margin-left:12px'>&#9733;</span> contact"
+            + _swatch(PINNED_COLOR, "dashed", 2, "A (pinned)") + "</span>")
 
 
 def _table(header, rows, test_id: str) -> str:
@@ -298,8 +332,7 @@ class Explorer:
         top = figure(height=400, sizing_mode="stretch_width", x_range=Range1d(0, 1),
                      y_range=Range1d(0, 1), min_border_left=60,
                      x_axis_label="X along the road [m]", y_axis_label="Y, to the left [m]",
-                     tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None,
-                     title="Top view: outlines every 0.25 s, CG paths, contact points")
+                     tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None)
         b, a = self.src["B"], self.src["A"]
         top.patches("xs", "ys", source=b["ghost"], fill_alpha=0, line_color=colors,
                     line_alpha=0.3)
@@ -309,21 +342,16 @@ class Explorer:
                  line_width=2)
         top.patches("xs", "ys", source=a["now"], fill_alpha=0.12, fill_color=PINNED_COLOR,
                     line_color=PINNED_COLOR, line_dash="dashed", line_width=2)
-        top.line("tx", "ty", source=b["track"], color=TARGET_COLOR, line_dash="dashed",
-                 legend_label="target CG path")
-        top.line("px", "py", source=b["track"], color=PURSUER_COLOR, line_dash="dashed",
-                 legend_label="pursuer CG path")
+        top.line("tx", "ty", source=b["track"], color=TARGET_COLOR, line_dash="dashed")
+        top.line("px", "py", source=b["track"], color=PURSUER_COLOR, line_dash="dashed")
         top.patches("xs", "ys", source=b["now"], fill_color=colors, fill_alpha=0.4,
                     line_color=colors, line_width=1.5)
-        top.multi_line("fx", "fy", source=b["now"], line_color=colors, line_width=5,
-                       legend_label="front bumper")
+        top.multi_line("fx", "fy", source=b["now"], line_color=colors, line_width=5)
         top.scatter("x", "y", source=b["contacts"], marker="star", size=18,
-                    fill_color=CONTACT_COLOR, line_color="black", legend_label="contact")
+                    fill_color=CONTACT_COLOR, line_color="black")
         top.text("x", "y", text="n", source=b["contacts"], x_offset=8, y_offset=-6,
                  text_font_size="11px", text_font_style="bold")
-        top.legend.location = "top_left"
-        top.legend.label_text_font_size = "11px"
-        top.legend.background_fill_alpha = 0.7
+        _lean(top)
         self.top = top
         top.on_change("inner_width", self._top_resized)
         top.on_change("inner_height", self._top_resized)
@@ -332,20 +360,27 @@ class Explorer:
         # is recomputed as each paints and makes all of them paint a second time
         self.t_range = Range1d(0, 1)
         self.y_ranges = {}
-        for name, label, _ in SERIES:
-            fig = figure(height=190, sizing_mode="stretch_width", x_axis_label="time [s]",
-                         title=label, tools="pan,box_zoom,reset,save", toolbar_location=None,
-                         x_range=self.t_range, y_range=Range1d(0, 1))
+        for k, (name, label, _) in enumerate(SERIES):
+            bottom = k >= len(SERIES) - TS_COLUMNS  # the time axis on the last row only
+            fig = figure(frame_height=TS_FRAME_HEIGHT, sizing_mode="stretch_width",
+                         x_axis_label="time [s]" if bottom else None,
+                         x_axis_location="below" if bottom else None,
+                         tools="pan,box_zoom,reset,save", toolbar_location=None,
+                         x_range=self.t_range, y_range=Range1d(0, 1), min_border_top=4,
+                         min_border_bottom=None if bottom else 6)
             self.y_ranges[name] = fig.y_range
             fig.min_border_left = 60  # room for any tick labels: a new run keeps the layout
-            fig.title.text_font_size = "12px"
             fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["contacts"],
                      fill_color=CONTACT_COLOR, fill_alpha=0.25, line_alpha=0)
             fig.line("t", name, source=a["track"], color=PINNED_COLOR, line_dash="dashed",
                      line_width=1.5)
             fig.line("t", name, source=b["track"], color=TARGET_COLOR, line_width=2)
             fig.vspan(x="t", source=b["now"], line_color="black", line_width=1)  # cursor
-            panels.append(fig)
+            _lean(fig)
+            panels.append(pn.Column(pn.pane.HTML(f"<b>{html.escape(label)}</b>",
+                                                 height=22, margin=(0, 10, 0, 60),
+                                                 styles={"font-size": "12px"}),
+                                    fig, sizing_mode="stretch_width"))
         self.player = pn.widgets.Player(label="time", start=0, end=1, value=0, step=FRAME_STEP,
                                         interval=40, loop_policy="once",
                                         show_loop_controls=False, sizing_mode="stretch_width")
@@ -394,9 +429,12 @@ class Explorer:
             pn.pane.HTML("<b>Compare</b>: pin this run as A, then change B"),
             pn.Row(self.pin_button, self.unpin_button), width=340)
         main = pn.Column(
-            self.error, self.index, self.compare_text, top,
+            self.error, self.index, self.compare_text,
+            pn.pane.HTML(_top_view_legend(), sizing_mode="stretch_width", height=24,
+                         margin=(0, 10, 0, 70)),
+            top,
             pn.Row(self.player, self.clock, sizing_mode="stretch_width"),
-            pn.GridBox(*panels, ncols=2, sizing_mode="stretch_width"),
+            pn.GridBox(*panels, ncols=TS_COLUMNS, sizing_mode="stretch_width"),
             self.metrics,
             sizing_mode="stretch_width")
         self.live = pn.Row(sidebar, main, sizing_mode="stretch_width")
@@ -419,7 +457,7 @@ class Explorer:
             self.player.end = frames - 1
         series = v.series()
         self._ghosts["B"] = v.ghosts()
-        for name, data in (("ghost", self._ghosts["B"]), ("track", {**series, **v.paths()}),
+        for name, data in (("ghost", _small(self._ghosts["B"])), ("track", {**series, **v.paths()}),
                            ("contacts", {**v.contacts(), **v.contact_windows()})):
             self.src["B"][name].data = data
         self._set_ranges(series, self.pinned.series() if self.pinned else None)
@@ -505,9 +543,9 @@ class Explorer:
         t = float(v.time[frame])
         self._shown_time = t
         self.clock.object = self._clock_html(frame)
-        self.src["B"]["now"].data = {**v.outlines(frame), "t": [t, t]}  # after the text
+        self.src["B"]["now"].data = {**_small(v.outlines(frame)), "t": [t, t]}  # after the text
         if self.pinned is not None:
-            self.src["A"]["now"].data = {**self.pinned.outlines(self.pinned.frame_at(t)),
+            self.src["A"]["now"].data = {**_small(self.pinned.outlines(self.pinned.frame_at(t))),
                                          "t": [t, t]}
 
     def _clock_html(self, frame: int) -> str:

@@ -332,7 +332,8 @@ class Explorer:
         top = figure(height=400, sizing_mode="stretch_width", x_range=Range1d(0, 1),
                      y_range=Range1d(0, 1), min_border_left=60,
                      x_axis_label="X along the road [m]", y_axis_label="Y, to the left [m]",
-                     tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None)
+                     tools="pan,wheel_zoom,box_zoom,reset,save", active_scroll=None,
+                     title=None)
         b, a = self.src["B"], self.src["A"]
         top.patches("xs", "ys", source=b["ghost"], fill_alpha=0, line_color=colors,
                     line_alpha=0.3)
@@ -366,8 +367,8 @@ class Explorer:
                          x_axis_label="time [s]" if bottom else None,
                          x_axis_location="below" if bottom else None,
                          tools="pan,box_zoom,reset,save", toolbar_location=None,
-                         x_range=self.t_range, y_range=Range1d(0, 1), min_border_top=4,
-                         min_border_bottom=None if bottom else 6)
+                         x_range=self.t_range, y_range=Range1d(0, 1), title=None,
+                         min_border_top=4, min_border_bottom=None if bottom else 6)
             self.y_ranges[name] = fig.y_range
             fig.min_border_left = 60  # room for any tick labels: a new run keeps the layout
             fig.quad(left="left", right="right", bottom=-1e9, top=1e9, source=b["contacts"],

@@ -29,10 +29,17 @@ VALUES = (0.6, 0.7, 0.8, 0.9, 1.0)  # lateral clearance [m]; 0.8 is the nominal 
 
 
 def server_side(n: int) -> list[float]:
-    """[ms] validate + simulate + rebuild all views, without a browser."""
+    """[ms] validate + simulate + rebuild all views, the page's models in a Bokeh document
+    as in a session (a model outside a document changes for less), without a browser."""
+    import panel as pn
+    from bokeh.document import Document
+
     from pitsim.app.page import Explorer
 
+    pn.extension(design="native")
     page = Explorer()
+    document = Document()
+    document.add_root(page.layout.get_root(document))
     times = []
     for k in range(n):
         start = time.perf_counter()
@@ -102,7 +109,7 @@ def main() -> None:
     if not browser.chromium_available():
         raise SystemExit("needs Debian's chromium and chromium-driver")
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(summary("server side (validate, simulate, views)", server_side(args.n)))
+    print(summary("server side (validate, simulate, views, models)", server_side(args.n)))
     with browser.running_app() as (url, _):
         changes = in_browser(url, args.n)
         print(summary("change -> updated page (Chromium)", [c["ms"] for c in changes]))

@@ -238,6 +238,30 @@ def test_pinning_a_and_changing_b_shows_both():
     assert "lateral_clearance: A default &rarr; B 1.2" in page.compare_text.object
 
 
+def test_the_plots_carry_few_renderers_and_the_outlines_go_exactly_as_json(page):
+    """Each renderer costs a style recalculation and its CSS reads at every repaint (Bokeh
+    3.9, docs/performance.md): no Bokeh title or legend, one time axis per column of the
+    series, frames of one height. The outlines travel as lists, the same floats."""
+    from bokeh.models import Legend
+
+    from pitsim.app.page import TS_COLUMNS
+
+    series = page.series_plots
+    assert len(series) == 6
+    for fig in (page.top, *series):
+        assert fig.title is None
+        assert not [r for r in fig.center if isinstance(r, Legend)]
+        assert all(axis.minor_tick_line_color is None for axis in (*fig.xaxis, *fig.yaxis))
+    assert sum(len(f.xaxis) for f in series) == TS_COLUMNS
+    assert len({f.frame_height for f in series}) == 1
+    now = page.src["B"]["now"].data
+    frame = page.view.frame_at(page._shown_time)
+    expected = page.view.outlines(frame)
+    for key in ("xs", "ys", "fx", "fy"):
+        assert all(isinstance(v, list) for v in now[key])
+        assert now[key] == [a.tolist() for a in expected[key]]  # bit for bit [m]
+
+
 def test_the_controls_skip_panels_wait_for_more_events():
     """Panel processes a browser event after a 50 ms wait (Syncable._debounce, private):
     the controls turn it off. Fails if a Panel release renames or drops the mechanism."""

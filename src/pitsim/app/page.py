@@ -361,6 +361,7 @@ class Explorer:
         # is recomputed as each paints and makes all of them paint a second time
         self.t_range = Range1d(0, 1)
         self.y_ranges = {}
+        self.series_plots = []
         for k, (name, label, _) in enumerate(SERIES):
             bottom = k >= len(SERIES) - TS_COLUMNS  # the time axis on the last row only
             fig = figure(frame_height=TS_FRAME_HEIGHT, sizing_mode="stretch_width",
@@ -378,6 +379,7 @@ class Explorer:
             fig.line("t", name, source=b["track"], color=TARGET_COLOR, line_width=2)
             fig.vspan(x="t", source=b["now"], line_color="black", line_width=1)  # cursor
             _lean(fig)
+            self.series_plots.append(fig)
             panels.append(pn.Column(pn.pane.HTML(f"<b>{html.escape(label)}</b>",
                                                  height=22, margin=(0, 10, 0, 60),
                                                  styles={"font-size": "12px"}),

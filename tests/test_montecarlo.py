@@ -265,3 +265,79 @@ def test_killed_worker_loses_no_case(long_reference, tmp_path):
     assert final["chunk_done"].all()
     for name in METRICS:
         np.testing.assert_array_equal(final[name], long_reference[name])
+
+
+# Every key with a packing rule, sampled over (and a little beyond) its valid range; low road
+# friction with the long collision window below is refused by the scenario's cross-check
+# (collision_duration too long for the speed), so some cases fail validation alone.
+RULE_SAMPLES = {
+    "lateral_clearance": "uniform(0.05,2)", "steering_rate": "uniform(60,900)",
+    "steer_start": "uniform(0,4)", "impact_height": "uniform(-0.5,0.5)",
+    "duration_after_contact": "uniform(0.5,6)", "separation_distance": "uniform(0.005,0.2)",
+    "max_time_to_contact": "uniform(1,20)", "pursuer_reaction_delay": "uniform(0,2)",
+    "pursuer_evade_angle": "uniform(10,180)", "restitution": "uniform(0,1)",
+    "tangential_ratio": "uniform(0,1)", "road_friction": "uniform(0.05,1.5)",
+}
+CROSS_CHECKED = {"collision_duration": "0.4", "pursuer_after_contact": "evade"}
+
+
+def _full_rows(columns, base):
+    """The rows of the full path: every case's overrides validated and packed in full."""
+    from pitsim.config import load_scenario
+    from pitsim.simulation import pack_scenario
+    from pitsim.studies.montecarlo import _input_factor
+
+    rows, where = [], []
+    for i in range(len(next(iter(columns.values())))):
+        overrides = dict(base, **{k: float(c[i]) * _input_factor(k) for k, c in columns.items()})
+        try:
+            rows.append(pack_scenario(load_scenario(None, overrides)))
+            where.append(i)
+        except ConfigError:
+            pass
+    return rows, where
+
+
+@pytest.mark.parametrize("keys", [list(RULE_SAMPLES), ["restitution", "road_friction"],
+                                  ["road_friction", "speed"], ["speed", "time_step"]])
+def test_packed_rows_of_a_chunk_equal_the_full_path_bit_for_bit(keys):
+    """The chunk packer (simulation.CasePacker: the base's inputs with the sampled keys' fields
+    replaced where a rule exists, the full path otherwise) gives the very rows of
+    load_scenario + pack_scenario, and leaves out the same contradictory cases."""
+    from pitsim.studies.montecarlo import _pack_chunk
+
+    extra = {"speed": "uniform(10,40)", "time_step": "uniform(0.001,0.005)"}  # no rule: in full
+    specs = [Sample.parse(f"{k}={RULE_SAMPLES.get(k) or extra[k]}") for k in keys]
+    columns = draw_samples(specs, 400, 11)
+    fast_rows, fast_where = _pack_chunk(columns, {}, CROSS_CHECKED)
+    full_rows, full_where = _full_rows(columns, CROSS_CHECKED)
+    assert fast_where == full_where
+    assert 0 < len(full_where) < 400 or "road_friction" not in keys  # some refused
+    for fast, full in zip(fast_rows, full_rows, strict=True):
+        np.testing.assert_array_equal(fast, full)
+        assert fast.tobytes() == full.tobytes()  # bit for bit, signed zeros included
+
+
+def test_a_base_only_the_samples_make_valid_still_packs_each_case():
+    """--set collision_duration=0.45 is too long for the default road friction at 40 mph;
+    the cases with a high friction are valid, packed as in full, the others fail alone."""
+    from pitsim.studies.montecarlo import _pack_chunk
+
+    base = {"collision_duration": "0.45"}
+    columns = {"road_friction": np.linspace(0.2, 1.5, 60)}
+    fast_rows, fast_where = _pack_chunk(columns, {}, base)
+    full_rows, full_where = _full_rows(columns, base)
+    assert fast_where == full_where and 0 < len(fast_where) < 60
+    for fast, full in zip(fast_rows, full_rows, strict=True):
+        assert fast.tobytes() == full.tobytes()
+
+
+def test_local_workers_keep_the_default_malloc_trim(tmp_path):
+    """dask's nanny would start a worker with MALLOC_TRIM_THRESHOLD_=65536, which made glibc
+    map and unmap every case's arrays again (143 page faults a case); the local cluster's
+    workers start without it, unless this process's environment sets it."""
+    from dask.distributed import Client
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert list(seen.values()) == [os.environ.get("MALLOC_TRIM_THRESHOLD_")]

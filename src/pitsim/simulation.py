@@ -433,6 +433,72 @@ def pack_scenario(scenario: Scenario) -> np.ndarray:
                      *inputs[2:])
 
 
+def _field(key: str):
+    """The rule of a core input that is the scenario's value of ``key`` as it is."""
+    return lambda scenario: getattr(scenario, key)
+
+
+# The scenario keys on which the core inputs depend through their own value alone, by these
+# rules of core_inputs (which they must match: tests/test_montecarlo.py compares the rows
+# bit for bit): {key: ((input, field, rule(scenario)), ...)}. A key not listed here (speed,
+# which sets the pursuer's speed too, time_step, collision_duration, an impact offset checked
+# against the vehicle, a file or a choice) derives other inputs: CasePacker packs it in full.
+PACKING_RULES = {
+    "lateral_clearance": (("maneuver", "lateral_clearance", _field("lateral_clearance")),),
+    "steering_rate": (("maneuver", "steering_rate", _field("steering_rate")),),
+    "steer_start": (("maneuver", "steer_start", _field("steer_start")),),
+    "impact_height": (("maneuver", "impact_height", _field("impact_height")),),
+    "duration_after_contact": (("maneuver", "duration_after_contact",
+                                _field("duration_after_contact")),),
+    "separation_distance": (("maneuver", "separation_distance",
+                             _field("separation_distance")),),
+    "max_time_to_contact": (("maneuver", "max_time_to_contact", _field("max_time_to_contact")),),
+    "pursuer_reaction_delay": (("maneuver", "reaction_delay", _field("pursuer_reaction_delay")),),
+    "pursuer_evade_angle": (("maneuver", "evade_angle", _field("pursuer_evade_angle")),),
+    "restitution": (("coefficients", "restitution", _field("restitution")),
+                    ("maneuver", "recontact_damping_ratio",
+                     lambda scenario: compliant_damping_ratio(scenario.restitution))),
+    "tangential_ratio": (("coefficients", "tangential_ratio", _field("tangential_ratio")),),
+    "road_friction": (("options", "road_friction", _field("road_friction")),),
+}
+
+
+class CasePacker:
+    """Packs validated scenarios that differ from one base scenario in ``keys`` only, the same
+    rows as ``pack_scenario`` bit for bit. When every key has a rule (PACKING_RULES), the core
+    inputs of the base are made once and each case replaces only its keys' fields (0.01 ms
+    instead of 0.07 ms a case); otherwise, or without a base (None), each case is packed in
+    full."""
+
+    def __init__(self, base: Scenario | None, keys):
+        self.keys = tuple(keys)
+        self._inputs = None
+        if base is None or not set(self.keys) <= set(PACKING_RULES):
+            return
+        target = _cached_vehicle(base.target_vehicle, "target_vehicle")
+        pursuer = _cached_vehicle(base.pursuer_vehicle, "pursuer_vehicle")
+        try:
+            maneuver, coefficients, options, esc, driver, tables = \
+                core_inputs(base, target, pursuer)
+        except ConfigError:  # every case says so itself, packed in full
+            return
+        self._inputs = {"maneuver": maneuver, "coefficients": coefficients,
+                        "target": target_params(base, target), "pursuer": pursuer.params(),
+                        "options": options, "esc": esc, "driver": driver, "tables": tables}
+
+    def pack(self, scenario: Scenario) -> np.ndarray:
+        """The packed row of one scenario (pack_scenario)."""
+        from pitsim.core.batch import pack_case
+
+        if self._inputs is None:
+            return pack_scenario(scenario)
+        inputs = dict(self._inputs)
+        for key in self.keys:
+            for name, field_name, rule in PACKING_RULES[key]:
+                inputs[name] = inputs[name]._replace(**{field_name: rule(scenario)})
+        return pack_case(**inputs)
+
+
 def target_params(scenario: Scenario, target: Vehicle):
     """The target's core parameters, with the scenario's drivetrain if it names one."""
     params = target.params()

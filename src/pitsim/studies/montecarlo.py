@@ -263,7 +263,7 @@ def run_chunk(store, index: int, chunk: int, base: dict) -> int:
     import numba
 
     from pitsim.core.batch import stack_rows
-    from pitsim.simulation import STATUS_BAD_INPUT, pack_scenario, simulate_rows
+    from pitsim.simulation import STATUS_BAD_INPUT, simulate_rows
 
     numba.set_num_threads(1)  # one case at a time per worker thread: dask spreads the chunks
     group = storage.open_group(store, mode="r+")
@@ -272,20 +272,9 @@ def run_chunk(store, index: int, chunk: int, base: dict) -> int:
     n = group["status"].shape[0]
     lo, hi = index * chunk, min(n, (index + 1) * chunk)
     columns = {key: group[f"input_{key}"][lo:hi] for key in keys}
-    rows, where = [], []
+    rows, where = _pack_chunk(columns, choices, base)
     status = np.full(hi - lo, STATUS_BAD_INPUT, dtype=np.int64)
     summaries = np.full((hi - lo, len(METRICS)), np.nan)
-    for i in range(hi - lo):
-        overrides = dict(base)
-        for key in keys:
-            value = columns[key][i]
-            overrides[key] = (choices[key][int(value)] if key in choices
-                              else float(value) * _input_factor(key))
-        try:  # a case whose sampled keys contradict each other fails alone
-            rows.append(pack_scenario(load_scenario(None, overrides)))
-            where.append(i)
-        except ConfigError:
-            pass
     if rows:
         batch = simulate_rows(stack_rows(rows))
         status[where] = batch.status
@@ -295,6 +284,31 @@ def run_chunk(store, index: int, chunk: int, base: dict) -> int:
     group["status"][lo:hi] = status
     group["chunk_done"][index] = True  # last: a chunk is done only once all of it is written
     return hi - lo
+
+
+def _pack_chunk(columns: dict, choices: dict, base: dict) -> tuple[list, list]:
+    """The packed rows of a chunk's cases (inputs ``columns``: SI values or choice indices)
+    and the index of each in the chunk. Every case is validated as ``--set`` pairs; a case
+    whose sampled keys contradict each other (or the --set values) fails alone, left out."""
+    from pitsim.simulation import CasePacker
+
+    try:
+        packer = CasePacker(load_scenario(None, base), columns)
+    except ConfigError:  # a base that only the sampled keys make valid: packed in full
+        packer = CasePacker(None, columns)
+    factors = {key: _input_factor(key) for key in columns if key not in choices}
+    rows, where = [], []
+    for i in range(len(next(iter(columns.values()), ()))):
+        overrides = dict(base)
+        for key, column in columns.items():
+            overrides[key] = (choices[key][int(column[i])] if key in choices
+                              else float(column[i]) * factors[key])
+        try:
+            rows.append(packer.pack(load_scenario(None, overrides)))
+            where.append(i)
+        except ConfigError:
+            pass
+    return rows, where
 
 
 def _input_factor(key: str) -> float:
@@ -327,6 +341,7 @@ class _HeldInterrupt:
 def local_cluster(workers: int = 2):
     """A dask LocalCluster of ``workers`` single-threaded processes, quiet and without a
     fixed port: several studies (or test runs) can run side by side."""
+    import dask
     from dask.distributed import LocalCluster
 
     # No dashboard, and the scheduler's HTTP server on a free port: by default it takes
@@ -336,10 +351,19 @@ def local_cluster(workers: int = 2):
     # with scheduler during heartbeat").
     # A Ctrl-C reaches the workers too (one terminal, one process group): they ignore it
     # (pitsim.studies._local_worker) and this process closes the cluster.
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        dashboard_address=None, silence_logs=logging.CRITICAL,
-                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
-                        preload=["pitsim.studies._local_worker"])
+    with dask.config.set(LOCAL_WORKER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None, silence_logs=logging.CRITICAL,
+                            scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
+                            preload=["pitsim.studies._local_worker"])
+
+
+# dask starts its worker processes with MALLOC_TRIM_THRESHOLD_=65536 (against fragmentation
+# in long-lived workers). It fixes glibc's trim threshold and with it stops glibc raising its
+# mmap threshold: every case's arrays (> 128 KiB) were mapped and unmapped again, 143 page
+# faults and 0.16 ms of system time a case (docs/performance.md, "Where the time goes"). The
+# local cluster's workers keep glibc's defaults (a value set in the environment still wins).
+LOCAL_WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 CONNECT_TIMEOUT = 10.0  # [s] to reach a dask scheduler

@@ -351,19 +351,31 @@ def local_cluster(workers: int = 2):
     # with scheduler during heartbeat").
     # A Ctrl-C reaches the workers too (one terminal, one process group): they ignore it
     # (pitsim.studies._local_worker) and this process closes the cluster.
-    with dask.config.set(LOCAL_WORKER_CONFIG):
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                             dashboard_address=None, silence_logs=logging.CRITICAL,
                             scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
                             preload=["pitsim.studies._local_worker"])
 
 
-# dask starts its worker processes with MALLOC_TRIM_THRESHOLD_=65536 (against fragmentation
-# in long-lived workers). It fixes glibc's trim threshold and with it stops glibc raising its
-# mmap threshold: every case's arrays (> 128 KiB) were mapped and unmapped again, 143 page
-# faults and 0.16 ms of system time a case (docs/performance.md, "Where the time goes"). The
-# local cluster's workers keep glibc's defaults (a value set in the environment still wins).
-LOCAL_WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+# The local cluster's dask settings (docs/performance.md, "Where the time goes"):
+# - dask starts its worker processes with MALLOC_TRIM_THRESHOLD_=65536 (against fragmentation
+#   in long-lived workers). It fixes glibc's trim threshold and with it stops glibc raising
+#   its mmap threshold: every case's arrays (> 128 KiB) were mapped and unmapped again, 143
+#   page faults and 0.16 ms of system time a case. The workers keep glibc's defaults (a value
+#   set in the environment still wins).
+# - an idle local cluster cost 85 ms of CPU a second (the client with the scheduler 35-41,
+#   each worker 22-25), 4 % of two cores, most of it monitors for the dashboard, which this
+#   cluster does not have: the workers' statistical profiler (a stack sample every 10 ms),
+#   the event loops' 20 ms tick, the system monitor every 0.5 s; the nanny's memory check
+#   every 0.1 s. With these settings 15 ms a second.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 CONNECT_TIMEOUT = 10.0  # [s] to reach a dask scheduler

@@ -304,8 +304,10 @@ def test_packed_rows_of_a_chunk_equal_the_full_path_bit_for_bit(keys):
     """The chunk packer (simulation.CasePacker: the base's inputs with the sampled keys' fields
     replaced where a rule exists, the full path otherwise) gives the very rows of
     load_scenario + pack_scenario, and leaves out the same contradictory cases."""
+    from pitsim.simulation import PACKING_RULES
     from pitsim.studies.montecarlo import _pack_chunk
 
+    assert set(RULE_SAMPLES) == set(PACKING_RULES)  # every rule is checked here
     extra = {"speed": "uniform(10,40)", "time_step": "uniform(0.001,0.005)"}  # no rule: in full
     specs = [Sample.parse(f"{k}={RULE_SAMPLES.get(k) or extra[k]}") for k in keys]
     columns = draw_samples(specs, 400, 11)

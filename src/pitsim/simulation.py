@@ -466,9 +466,9 @@ PACKING_RULES = {
 class CasePacker:
     """Packs validated scenarios that differ from one base scenario in ``keys`` only, the same
     rows as ``pack_scenario`` bit for bit. When every key has a rule (PACKING_RULES), the core
-    inputs of the base are made once and each case replaces only its keys' fields (0.01 ms
-    instead of 0.07 ms a case); otherwise, or without a base (None), each case is packed in
-    full."""
+    inputs of the base are made once and each case replaces only its keys' fields (about
+    0.02 ms instead of 0.07 ms a case); otherwise, or without a base (None), each case is
+    packed in full."""
 
     def __init__(self, base: Scenario | None, keys):
         self.keys = tuple(keys)

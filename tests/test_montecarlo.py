@@ -311,7 +311,7 @@ def test_packed_rows_of_a_chunk_equal_the_full_path_bit_for_bit(keys):
     extra = {"speed": "uniform(10,40)", "time_step": "uniform(0.001,0.005)"}  # no rule: in full
     specs = [Sample.parse(f"{k}={RULE_SAMPLES.get(k) or extra[k]}") for k in keys]
     columns = draw_samples(specs, 400, 11)
-    fast_rows, fast_where = _pack_chunk(columns, {}, CROSS_CHECKED)
+    fast_rows, fast_where = _pack_chunk(columns, {}, CROSS_CHECKED, 400)
     full_rows, full_where = _full_rows(columns, CROSS_CHECKED)
     assert fast_where == full_where
     assert 0 < len(full_where) < 400 or "road_friction" not in keys  # some refused
@@ -327,7 +327,7 @@ def test_a_base_only_the_samples_make_valid_still_packs_each_case():
 
     base = {"collision_duration": "0.45"}
     columns = {"road_friction": np.linspace(0.2, 1.5, 60)}
-    fast_rows, fast_where = _pack_chunk(columns, {}, base)
+    fast_rows, fast_where = _pack_chunk(columns, {}, base, 60)
     full_rows, full_where = _full_rows(columns, base)
     assert fast_where == full_where and 0 < len(fast_where) < 60
     for fast, full in zip(fast_rows, full_rows, strict=True):

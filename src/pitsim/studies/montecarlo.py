@@ -272,7 +272,7 @@ def run_chunk(store, index: int, chunk: int, base: dict) -> int:
     n = group["status"].shape[0]
     lo, hi = index * chunk, min(n, (index + 1) * chunk)
     columns = {key: group[f"input_{key}"][lo:hi] for key in keys}
-    rows, where = _pack_chunk(columns, choices, base)
+    rows, where = _pack_chunk(columns, choices, base, hi - lo)
     status = np.full(hi - lo, STATUS_BAD_INPUT, dtype=np.int64)
     summaries = np.full((hi - lo, len(METRICS)), np.nan)
     if rows:
@@ -286,9 +286,9 @@ def run_chunk(store, index: int, chunk: int, base: dict) -> int:
     return hi - lo
 
 
-def _pack_chunk(columns: dict, choices: dict, base: dict) -> tuple[list, list]:
-    """The packed rows of a chunk's cases (inputs ``columns``: SI values or choice indices)
-    and the index of each in the chunk. Every case is validated as ``--set`` pairs; a case
+def _pack_chunk(columns: dict, choices: dict, base: dict, count: int) -> tuple[list, list]:
+    """The packed rows of a chunk's ``count`` cases (inputs ``columns``: SI values or choice
+    indices) and the index of each in the chunk. Every case is validated as ``--set`` pairs; a case
     whose sampled keys contradict each other (or the --set values) fails alone, left out."""
     from pitsim.simulation import CasePacker
 
@@ -298,7 +298,7 @@ def _pack_chunk(columns: dict, choices: dict, base: dict) -> tuple[list, list]:
         packer = CasePacker(None, columns)
     factors = {key: _input_factor(key) for key in columns if key not in choices}
     rows, where = [], []
-    for i in range(len(next(iter(columns.values()), ()))):
+    for i in range(count):
         overrides = dict(base)
         for key, column in columns.items():
             overrides[key] = (choices[key][int(column[i])] if key in choices

@@ -36,27 +36,36 @@ def clearance_eq2(lateral_clearance, half_width, lateral_displacement, heading, 
 
 
 @jit
-def outline_corners(X, Y, heading, front_length, rear_length, half_width):
-    """Global corners (4 x 2 array [m]) of a rectangular outline, counter-clockwise.
+def corner_points(X, Y, heading, front_length, rear_length, half_width):
+    """Global corners [m] of a rectangular outline as four (x, y) pairs, counter-clockwise:
+    front-left, rear-left, rear-right, front-right.
 
     X, Y [m], heading [rad]: pose of the CG; front_length, rear_length [m]: CG to the front
-    and rear of the body; half_width [m].
+    and rear of the body; half_width [m]. A tuple, not an array: the engine evaluates the
+    outlines at every sample and RK4 stage, and this keeps them off the heap.
     """
     c = cos(heading)
     s = sin(heading)
-    local = ((front_length, half_width), (-rear_length, half_width),
-             (-rear_length, -half_width), (front_length, -half_width))
+    return ((X + c * front_length - s * half_width, Y + s * front_length + c * half_width),
+            (X + c * -rear_length - s * half_width, Y + s * -rear_length + c * half_width),
+            (X + c * -rear_length - s * -half_width, Y + s * -rear_length + c * -half_width),
+            (X + c * front_length - s * -half_width, Y + s * front_length + c * -half_width))
+
+
+@jit
+def outline_corners(X, Y, heading, front_length, rear_length, half_width):
+    """corner_points as a 4 x 2 array [m] (for drawing)."""
+    points = corner_points(X, Y, heading, front_length, rear_length, half_width)
     corners = np.empty((4, 2))
     for i in range(4):
-        x, y = local[i]
-        corners[i, 0] = X + c * x - s * y
-        corners[i, 1] = Y + s * x + c * y
+        corners[i, 0] = points[i][0]
+        corners[i, 1] = points[i][1]
     return corners
 
 
 @jit
-def _point_segment_distance(px, py, ax, ay, bx, by):
-    """Euclidean distance [m] from point p to the segment a-b."""
+def _point_segment_distance2(px, py, ax, ay, bx, by):
+    """Squared Euclidean distance [m^2] from point p to the segment a-b."""
     dx = bx - ax
     dy = by - ay
     length2 = dx * dx + dy * dy
@@ -64,7 +73,7 @@ def _point_segment_distance(px, py, ax, ay, bx, by):
     s = min(1.0, max(0.0, s))
     ex = ax + s * dx - px
     ey = ay + s * dy - py
-    return sqrt(ex * ex + ey * ey)
+    return ex * ex + ey * ey
 
 
 @jit
@@ -80,16 +89,16 @@ def _deepest_vertex(edges_of, vertices_of):
     best_vertex = 0
     for i in range(4):
         j = (i + 1) % 4
-        ex = edges_of[j, 0] - edges_of[i, 0]
-        ey = edges_of[j, 1] - edges_of[i, 1]
+        ex = edges_of[j][0] - edges_of[i][0]
+        ey = edges_of[j][1] - edges_of[i][1]
         length = sqrt(ex * ex + ey * ey)
         nx = ey / length
         ny = -ex / length
         smallest = np.inf
         arg = 0
         for k in range(4):
-            d = ((vertices_of[k, 0] - edges_of[i, 0]) * nx
-                 + (vertices_of[k, 1] - edges_of[i, 1]) * ny)
+            d = ((vertices_of[k][0] - edges_of[i][0]) * nx
+                 + (vertices_of[k][1] - edges_of[i][1]) * ny)
             if d < smallest:
                 smallest = d
                 arg = k
@@ -102,7 +111,8 @@ def _deepest_vertex(edges_of, vertices_of):
 
 @jit
 def outline_contact(target_corners, pursuer_corners, exact_within):
-    """Signed gap and contact of two rectangular outlines (global frame).
+    """Signed gap and contact of two rectangular outlines (global frame; corners as
+    outline_corners or corner_points give them).
 
     Returns (gap [m], point_x, point_y [m], normal_x, normal_y): gap > 0 is the Euclidean
     distance between separated outlines, gap < 0 minus the penetration depth (the smallest
@@ -118,42 +128,45 @@ def outline_contact(target_corners, pursuer_corners, exact_within):
         # a pursuer vertex against a target edge: the target edge's inward normal
         i = edge_t
         j = (i + 1) % 4
-        ex = target_corners[j, 0] - target_corners[i, 0]
-        ey = target_corners[j, 1] - target_corners[i, 1]
+        ex = target_corners[j][0] - target_corners[i][0]
+        ey = target_corners[j][1] - target_corners[i][1]
         length = sqrt(ex * ex + ey * ey)
         nx = -ey / length
         ny = ex / length
         s = s_t
-        vx = pursuer_corners[vertex_p, 0]
-        vy = pursuer_corners[vertex_p, 1]
+        vx = pursuer_corners[vertex_p][0]
+        vy = pursuer_corners[vertex_p][1]
         px = vx - 0.5 * s * (-nx)
         py = vy - 0.5 * s * (-ny)
     else:
         # a target vertex against a pursuer edge: the pursuer edge's outward normal
         i = edge_p
         j = (i + 1) % 4
-        ex = pursuer_corners[j, 0] - pursuer_corners[i, 0]
-        ey = pursuer_corners[j, 1] - pursuer_corners[i, 1]
+        ex = pursuer_corners[j][0] - pursuer_corners[i][0]
+        ey = pursuer_corners[j][1] - pursuer_corners[i][1]
         length = sqrt(ex * ex + ey * ey)
         nx = ey / length
         ny = -ex / length
         s = s_p
-        vx = target_corners[vertex_t, 0]
-        vy = target_corners[vertex_t, 1]
+        vx = target_corners[vertex_t][0]
+        vy = target_corners[vertex_t][1]
         px = vx - 0.5 * s * nx
         py = vy - 0.5 * s * ny
     gap = s
     if 0.0 < s <= exact_within:
-        gap = np.inf
+        # the smallest of the squared vertex-edge distances, then one root: the same number
+        # as the smallest distance (the square root is monotonic and correctly rounded)
+        gap2 = np.inf
         for k in range(4):
             for i in range(4):
                 j = (i + 1) % 4
-                gap = min(gap, _point_segment_distance(
-                    target_corners[k, 0], target_corners[k, 1], pursuer_corners[i, 0],
-                    pursuer_corners[i, 1], pursuer_corners[j, 0], pursuer_corners[j, 1]))
-                gap = min(gap, _point_segment_distance(
-                    pursuer_corners[k, 0], pursuer_corners[k, 1], target_corners[i, 0],
-                    target_corners[i, 1], target_corners[j, 0], target_corners[j, 1]))
+                gap2 = min(gap2, _point_segment_distance2(
+                    target_corners[k][0], target_corners[k][1], pursuer_corners[i][0],
+                    pursuer_corners[i][1], pursuer_corners[j][0], pursuer_corners[j][1]))
+                gap2 = min(gap2, _point_segment_distance2(
+                    pursuer_corners[k][0], pursuer_corners[k][1], target_corners[i][0],
+                    target_corners[i][1], target_corners[j][0], target_corners[j][1]))
+        gap = sqrt(gap2)
     return gap, px, py, nx, ny
 
 

@@ -33,8 +33,8 @@ from pitsim.core._jit import inline_jit, jit
 from pitsim.core.contact import (
     clearance_eq2,
     corner_geometry,
+    corner_points,
     outline_contact,
-    outline_corners,
     point_velocity_global,
     to_body_frame,
 )
@@ -404,9 +404,8 @@ def _outline_contact(target, pursuer, target_params, pursuer_params):
     apart = np.hypot(pursuer.X - target.X, pursuer.Y - target.Y) - radius
     if apart > NEAR_GAP:
         return apart, 0.0, 0.0, 0.0, 1.0
-    tc = outline_corners(target.X, target.Y, target.heading, f1, r1, target_params.half_width)
-    pc = outline_corners(pursuer.X, pursuer.Y, pursuer.heading, f2, r2,
-                         pursuer_params.half_width)
+    tc = corner_points(target.X, target.Y, target.heading, f1, r1, target_params.half_width)
+    pc = corner_points(pursuer.X, pursuer.Y, pursuer.heading, f2, r2, pursuer_params.half_width)
     return outline_contact(tc, pc, NEAR_GAP)
 
 
@@ -711,23 +710,36 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
 
 @inline_jit
 def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
+    """dz/dt of a bicycle-model state z (an array or a tuple of 6), as a tuple."""
     steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
     dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
                                   options.slip_model, options.collision_model)
     dX, dY, dpsi = pose_rates(z[2], z[5], z[3], z[4])
-    return np.array([dX, dY, dpsi, dvy, dr, accel])
+    return (dX, dY, dpsi, dvy, dr, accel)
+
+
+@inline_jit
+def _bicycle_stage(z, k, h):
+    """z + h k for bicycle-model states, as a tuple (no heap allocation)."""
+    return (z[0] + h * k[0], z[1] + h * k[1], z[2] + h * k[2], z[3] + h * k[3],
+            z[4] + h * k[4], z[5] + h * k[5])
 
 
 @jit
 def _bicycle_rk4(z, time, h, car, scenario, params, options, tables):
+    """One classical RK4 step h of a car's bicycle model from the state z (array of 6)."""
     k1 = _bicycle_state_derivatives(z, time, car, scenario, params, options, tables)
-    k2 = _bicycle_state_derivatives(z + 0.5 * h * k1, time + 0.5 * h, car, scenario, params,
+    k2 = _bicycle_state_derivatives(_bicycle_stage(z, k1, 0.5 * h), time + 0.5 * h, car,
+                                    scenario, params, options, tables)
+    k3 = _bicycle_state_derivatives(_bicycle_stage(z, k2, 0.5 * h), time + 0.5 * h, car,
+                                    scenario, params, options, tables)
+    k4 = _bicycle_state_derivatives(_bicycle_stage(z, k3, h), time + h, car, scenario, params,
                                     options, tables)
-    k3 = _bicycle_state_derivatives(z + 0.5 * h * k2, time + 0.5 * h, car, scenario, params,
-                                    options, tables)
-    k4 = _bicycle_state_derivatives(z + h * k3, time + h, car, scenario, params, options,
-                                    tables)
-    return z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    w = h / 6.0
+    out = np.empty(6)
+    for i in range(6):
+        out[i] = z[i] + w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return out
 
 
 @jit

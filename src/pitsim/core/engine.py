@@ -279,6 +279,21 @@ class Controls(NamedTuple):
 NO_CONTROLS = Controls(0.0, NO_BRAKING, NO_BRAKING, 0.0)
 
 
+class KnownForce(NamedTuple):
+    """The compliant contact force at a state, when the engine has it already (the end of
+    the previous RK4 substep is the start of the next): global frame, as _contact_force."""
+
+    valid: bool
+    fx: float  # [N]
+    fy: float
+    fn: float  # normal force [N]
+    px: float  # contact point [m]
+    py: float
+
+
+NO_FORCE = KnownForce(False, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 @jit
 def _rate_limited_pressures(previous, command, rate, period):
     return (rate_limited(previous[0], command[0], rate, period),
@@ -498,12 +513,15 @@ def _contact_force(target, pursuer, crush, scenario, coefficients, target_params
 
 @jit
 def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, target_params,
-                      pursuer_params, options):
+                      pursuer_params, options, known):
     """Both cars' 4-DOF derivatives (VehicleStates) under ``inputs`` (_car_inputs at this
-    time); crush < 0: no contact in this step."""
+    time); crush < 0: no contact force possible at this state; known: the contact force at
+    this state if already computed (a KnownForce)."""
     target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = inputs
     fx = fy = fn = px = py = 0.0
-    if crush >= 0.0:
+    if known.valid:
+        fx, fy, fn, px, py = known.fx, known.fy, known.fn, known.px, known.py
+    elif crush >= 0.0:
         fx, fy, fn, px, py, _, _, _, _ = _contact_force(target, pursuer, crush, scenario,
                                                        coefficients, target_params,
                                                        pursuer_params)
@@ -554,30 +572,40 @@ def _rk4_sum(s, k1, k2, k3, k4, h):
 
 @jit
 def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_params,
-              pursuer_params, options):
+              pursuer_params, options, known, reach):
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; start,
     middle, end: both cars' inputs (_car_inputs) at the beginning, middle and end of the step
-    (the controllers' outputs held, the tables following time)."""
-    t0, p0, a, b = _pair_stages(y, h, crush, start, middle, end, scenario, coefficients,
-                                target_params, pursuer_params, options)
+    (the controllers' outputs held, the tables following time); known: the contact force at
+    y if computed (KnownForce); reach: (gap + crush at y [m], 2 x a bound of the closing
+    speed [m/s]): a stage a time tau into the step looks for a contact force only if
+    gap + crush <= reach tau + 1e-3 (the test that _post_impact makes for the whole step)."""
+    margin, rate = reach
+    half = crush if margin <= rate * 0.5 * h + 1e-3 else -1.0
+    t0, p0, a, b = _pair_stages(y, h, (crush, half, crush), start, middle, end, scenario,
+                                coefficients, target_params, pursuer_params, options, known)
     return _pack(_rk4_sum(t0, a[0], a[1], a[2], a[3], h),
                  _rk4_sum(p0, b[0], b[1], b[2], b[3], h))
 
 
 @jit
-def _pair_stages(y, h, crush, start, middle, end, scenario, coefficients, target_params,
-                 pursuer_params, options):
+def _pair_stages(y, h, crushes, start, middle, end, scenario, coefficients, target_params,
+                 pursuer_params, options, known):
     """Both cars' states at the start of an RK4 step and the four stage derivatives of each
-    (target a, pursuer b), as _pair_rk4 uses them."""
+    (target a, pursuer b), as _pair_rk4 uses them; crushes: the crush for the stage at the
+    start, the two in the middle and the one at the end (< 0: no contact force possible
+    there); known: the contact force at y if already computed (KnownForce)."""
+    first, middle_crush, last = crushes
     t0, p0 = _unpack(y)
-    a1, b1 = _pair_derivatives(t0, p0, start, crush, scenario, coefficients, target_params,
-                               pursuer_params, options)
-    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), middle, crush,
-                               scenario, coefficients, target_params, pursuer_params, options)
-    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), middle, crush,
-                               scenario, coefficients, target_params, pursuer_params, options)
-    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, crush, scenario,
-                               coefficients, target_params, pursuer_params, options)
+    a1, b1 = _pair_derivatives(t0, p0, start, first, scenario, coefficients, target_params,
+                               pursuer_params, options, known)
+    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), middle,
+                               middle_crush, scenario, coefficients, target_params,
+                               pursuer_params, options, NO_FORCE)
+    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), middle,
+                               middle_crush, scenario, coefficients, target_params,
+                               pursuer_params, options, NO_FORCE)
+    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, last, scenario,
+                               coefficients, target_params, pursuer_params, options, NO_FORCE)
     return t0, p0, (a1, a2, a3, a4), (b1, b2, b3, b4)
 
 
@@ -658,8 +686,8 @@ def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, c
                         pursuer_params, tables)
     end = _inputs_at(t + big, controls, reached, t_first, scenario, target_params,
                      pursuer_params, tables)
-    t0, p0, a, b = _pair_stages(y, big, -1.0, start, middle, end, scenario, coefficients,
-                                target_params, pursuer_params, options)
+    t0, p0, a, b = _pair_stages(y, big, (-1.0, -1.0, -1.0), start, middle, end, scenario,
+                                coefficients, target_params, pursuer_params, options, NO_FORCE)
     separated = False
     gap = 0.0
     target = t0
@@ -1220,12 +1248,18 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
     reached = _pursuer_plan(t_first, scenario, pursuer_params, tables)
     gap_now = gap
     next_control = t
+    known = NO_FORCE  # the contact force at y, once a substep has computed it
     while t < t_end - 1e-12 and k < n_max - 2:
         h = min(dt, t_end - t)
-        # no contact force is possible in this step if the outlines cannot close the gap
+        # no contact force is possible in this step if the outlines cannot close the gap:
+        # the fixed path bounds the closing speed by the sum of the speeds (its reference
+        # numbers depend on where it takes substeps), the fast one by the relative speed
+        if scenario.coarse_steps > 1:
+            bound = _relative_speed_bound(y, target_params, pursuer_params)
+        else:
+            bound = _closing_speed_bound(y, target_params, pursuer_params)
         step_crush = crush
-        if gap_now + crush > 2.0 * h * _closing_speed_bound(y, target_params, pursuer_params) \
-                + 1e-3:
+        if gap_now + crush > 2.0 * h * bound + 1e-3:
             step_crush = -1.0
         if t >= next_control - 1e-12:
             next_control += scenario.control_period
@@ -1241,6 +1275,7 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             if status != STATUS_OK:
                 return status, k, tr.n_contacts
             separated = separated or apart
+            known = NO_FORCE
             continue
         # while a contact force is possible, RK4 substeps resolve the compliant contact
         # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
@@ -1262,13 +1297,15 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             end = _inputs_at(t + hs, controls, reached, t_first, scenario, target_params,
                              pursuer_params, tables)
             y = _pair_rk4(y, hs, step_crush, start, middle, end, scenario, coefficients,
-                          target_params, pursuer_params, options)
+                          target_params, pursuer_params, options, known,
+                          (gap + crush, 2.0 * bound))
             t = t + hs
             for i in range(16):
                 if not isfinite(y[i]):
                     return STATUS_NOT_FINITE, k, tr.n_contacts
             force = _compliant_force(y, crush, scenario, coefficients, target_params,
                                      pursuer_params)
+            known = KnownForce(True, force[0], force[1], force[2], force[3], force[4])
             fn = force[2]
             gap = force[7]
             if gap + crush > scenario.separation_distance:

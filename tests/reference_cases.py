@@ -81,6 +81,8 @@ if __name__ == "__main__":
     from pitsim import simulate
 
     after = sys.argv[1] if len(sys.argv) > 1 else "pursuer_after_contact"
-    data = {name: fingerprint(simulate(scenario_of(name, after))) for name in CASES}
+    # the path tests/test_reference.py runs (the fast default is checked at 1e-3 elsewhere)
+    data = {name: fingerprint(simulate(scenario_of(name, after).model_copy(
+        update={"integration": "fixed"}))) for name in CASES}
     REFERENCE_FILE.write_text(json.dumps(data, indent=1) + "\n")
     print(f"wrote {REFERENCE_FILE}")

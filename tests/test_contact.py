@@ -24,7 +24,7 @@ def test_far_outlines_give_a_lower_bound_of_the_gap():
 
 
 def box(X, Y, heading, front=2.0, rear=2.0, half_width=1.0):
-    return outline_corners(X, Y, heading, front, rear, half_width)
+    return (float(X), float(Y), float(heading), front, rear, half_width)
 
 
 def test_separated_side_by_side():
@@ -68,16 +68,16 @@ def test_eq2_is_the_gap_between_the_pursuer_corner_and_the_target_side(clearance
         return
     y_remain = clearance_eq2(clearance, half_width, moved, psi, d, xi)
     start_y = -(half_width + clearance + half_width)
-    target = outline_corners(0.0, 0.0, 0.0, 1.033 + 0.95, rear, half_width)
+    target = (0.0, 0.0, 0.0, 1.033 + 0.95, rear, half_width)
     # the pursuer's front corner level with the target's rear quarter
-    pursuer = outline_corners(-2.5 - math.cos(psi + xi) * d, start_y + moved, psi,
-                              a + front_overhang, rear, half_width)
+    pursuer = (-2.5 - math.cos(psi + xi) * d, start_y + moved, psi, a + front_overhang, rear,
+               half_width)
     gap, *_ = outline_contact(target, pursuer, INF)
     assert gap == pytest.approx(y_remain, abs=1e-9)
 
 
 def test_corners_are_counter_clockwise():
-    c = box(1.0, 2.0, 0.3)
+    c = outline_corners(*box(1.0, 2.0, 0.3))
     area = 0.5 * sum(c[i, 0] * c[(i + 1) % 4, 1] - c[(i + 1) % 4, 0] * c[i, 1] for i in range(4))
     assert area == pytest.approx(4.0 * 2.0)
     assert np.mean(c, axis=0) == pytest.approx([1.0, 2.0])

@@ -64,41 +64,58 @@ def outline_corners(X, Y, heading, front_length, rear_length, half_width):
 
 
 @jit
-def _point_segment_distance2(px, py, ax, ay, bx, by):
-    """Squared Euclidean distance [m^2] from point p to the segment a-b."""
-    dx = bx - ax
-    dy = by - ay
-    length2 = dx * dx + dy * dy
-    s = ((px - ax) * dx + (py - ay) * dy) / length2
-    s = min(1.0, max(0.0, s))
-    ex = ax + s * dx - px
-    ey = ay + s * dy - py
-    return ex * ex + ey * ey
+def _to_body(X, Y, c, s, px, py):
+    """Coordinates [m] of the global point (px, py) in the frame of a pose (X, Y) whose
+    heading has cosine c and sine s."""
+    dx = px - X
+    dy = py - Y
+    return c * dx + s * dy, -s * dx + c * dy
 
 
 @jit
-def _deepest_vertex(edges_of, vertices_of):
-    """Separating-axis search over the edges of one convex polygon.
+def _edge_distance(edge, lx, ly, front_length, rear_length, half_width):
+    """Signed distance [m] (positive outside) of a point at (lx, ly) in an outline's frame
+    from the line of the outline's edge ``edge``: 0 left side, 1 rear, 2 right side, 3 front
+    (the edges from each corner of corner_points to the next)."""
+    if edge == 0:
+        return ly - half_width
+    if edge == 1:
+        return -lx - rear_length
+    if edge == 2:
+        return -ly - half_width
+    return lx - front_length
 
-    Returns (s, edge, vertex): s is the largest, over the edges of ``edges_of``, of the
-    smallest signed distance of the vertices of ``vertices_of`` from that edge's line
-    (positive outside); ``vertex`` attains it.
+
+@jit
+def _edge_normal(edge, c, s):
+    """Outward unit normal (global) of edge ``edge`` of an outline with heading cosine c and
+    sine s (_edge_distance's numbering)."""
+    if edge == 0:
+        return -s, c
+    if edge == 1:
+        return -c, -s
+    if edge == 2:
+        return s, -c
+    return c, s
+
+
+@jit
+def _deepest_vertex(local, front_length, rear_length, half_width):
+    """Separating-axis search over the edges of one outline.
+
+    local: the other outline's corners in this outline's frame. Returns (s, edge, vertex):
+    s is the largest, over this outline's edges, of the smallest signed distance of the
+    other's corners from that edge's line (positive outside); ``vertex`` attains it.
     """
     best = -np.inf
     best_edge = 0
     best_vertex = 0
     for i in range(4):
-        j = (i + 1) % 4
-        ex = edges_of[j][0] - edges_of[i][0]
-        ey = edges_of[j][1] - edges_of[i][1]
-        length = sqrt(ex * ex + ey * ey)
-        nx = ey / length
-        ny = -ex / length
         smallest = np.inf
         arg = 0
         for k in range(4):
-            d = ((vertices_of[k][0] - edges_of[i][0]) * nx
-                 + (vertices_of[k][1] - edges_of[i][1]) * ny)
+            d = _edge_distance(i, local[k][0], local[k][1], front_length, rear_length,
+                               half_width)
             if d < smallest:
                 smallest = d
                 arg = k
@@ -110,62 +127,69 @@ def _deepest_vertex(edges_of, vertices_of):
 
 
 @jit
-def outline_contact(target_corners, pursuer_corners, exact_within):
-    """Signed gap and contact of two rectangular outlines (global frame; corners as
-    outline_corners or corner_points give them).
+def _box_distance2(lx, ly, front_length, rear_length, half_width):
+    """Squared distance [m^2] of a point at (lx, ly) in an outline's frame from the outline
+    (0 inside)."""
+    dx = max(lx - front_length, -rear_length - lx, 0.0)
+    dy = max(ly - half_width, -half_width - ly, 0.0)
+    return dx * dx + dy * dy
 
-    Returns (gap [m], point_x, point_y [m], normal_x, normal_y): gap > 0 is the Euclidean
-    distance between separated outlines, gap < 0 minus the penetration depth (the smallest
-    translation that separates them, by the separating-axis theorem). The normal is the unit
-    normal of the edge that defines the contact, pointing from the pursuer into the target;
-    the point lies midway between that edge and the vertex that meets it. When the outlines
-    are separated by more than ``exact_within`` [m] along a separating axis, that axis's
-    separation (a lower bound of the distance) is returned instead of the distance.
+
+@jit
+def outline_contact(target, pursuer, exact_within):
+    """Signed gap and contact of two rectangular outlines (global frame).
+
+    target, pursuer: outlines as (X, Y, heading, front_length, rear_length, half_width)
+    (corner_points). Returns (gap [m], point_x, point_y [m], normal_x, normal_y): gap > 0 is
+    the Euclidean distance between separated outlines, gap < 0 minus the penetration depth
+    (the smallest translation that separates them, by the separating-axis theorem). The
+    normal is the unit normal of the edge that defines the contact, pointing from the
+    pursuer into the target; the point lies midway between that edge and the corner that
+    meets it. When the outlines are separated by more than ``exact_within`` [m] along a
+    separating axis, that axis's separation (a lower bound of the distance) is returned
+    instead of the distance. Each outline's corners are taken into the other's frame, where
+    its edges are the lines x = front, x = -rear, y = +-half_width.
     """
-    s_t, edge_t, vertex_p = _deepest_vertex(target_corners, pursuer_corners)
-    s_p, edge_p, vertex_t = _deepest_vertex(pursuer_corners, target_corners)
+    X1, Y1, h1, f1, r1, w1 = target
+    X2, Y2, h2, f2, r2, w2 = pursuer
+    c1 = cos(h1)
+    s1 = sin(h1)
+    c2 = cos(h2)
+    s2 = sin(h2)
+    tc = corner_points(X1, Y1, h1, f1, r1, w1)
+    pc = corner_points(X2, Y2, h2, f2, r2, w2)
+    p_in_t = (_to_body(X1, Y1, c1, s1, pc[0][0], pc[0][1]),
+              _to_body(X1, Y1, c1, s1, pc[1][0], pc[1][1]),
+              _to_body(X1, Y1, c1, s1, pc[2][0], pc[2][1]),
+              _to_body(X1, Y1, c1, s1, pc[3][0], pc[3][1]))
+    t_in_p = (_to_body(X2, Y2, c2, s2, tc[0][0], tc[0][1]),
+              _to_body(X2, Y2, c2, s2, tc[1][0], tc[1][1]),
+              _to_body(X2, Y2, c2, s2, tc[2][0], tc[2][1]),
+              _to_body(X2, Y2, c2, s2, tc[3][0], tc[3][1]))
+    s_t, edge_t, vertex_p = _deepest_vertex(p_in_t, f1, r1, w1)
+    s_p, edge_p, vertex_t = _deepest_vertex(t_in_p, f2, r2, w2)
     if s_t >= s_p:
-        # a pursuer vertex against a target edge: the target edge's inward normal
-        i = edge_t
-        j = (i + 1) % 4
-        ex = target_corners[j][0] - target_corners[i][0]
-        ey = target_corners[j][1] - target_corners[i][1]
-        length = sqrt(ex * ex + ey * ey)
-        nx = -ey / length
-        ny = ex / length
+        # a pursuer corner against a target edge: the target edge's inward normal
+        ox, oy = _edge_normal(edge_t, c1, s1)
+        nx = -ox
+        ny = -oy
         s = s_t
-        vx = pursuer_corners[vertex_p][0]
-        vy = pursuer_corners[vertex_p][1]
-        px = vx - 0.5 * s * (-nx)
-        py = vy - 0.5 * s * (-ny)
+        px = pc[vertex_p][0] + 0.5 * s * nx
+        py = pc[vertex_p][1] + 0.5 * s * ny
     else:
-        # a target vertex against a pursuer edge: the pursuer edge's outward normal
-        i = edge_p
-        j = (i + 1) % 4
-        ex = pursuer_corners[j][0] - pursuer_corners[i][0]
-        ey = pursuer_corners[j][1] - pursuer_corners[i][1]
-        length = sqrt(ex * ex + ey * ey)
-        nx = ey / length
-        ny = -ex / length
+        # a target corner against a pursuer edge: the pursuer edge's outward normal
+        nx, ny = _edge_normal(edge_p, c2, s2)
         s = s_p
-        vx = target_corners[vertex_t][0]
-        vy = target_corners[vertex_t][1]
-        px = vx - 0.5 * s * nx
-        py = vy - 0.5 * s * ny
+        px = tc[vertex_t][0] - 0.5 * s * nx
+        py = tc[vertex_t][1] - 0.5 * s * ny
     gap = s
     if 0.0 < s <= exact_within:
-        # the smallest of the squared vertex-edge distances, then one root: the same number
-        # as the smallest distance (the square root is monotonic and correctly rounded)
+        # separated: the distance is that of the nearest corner of either outline from the
+        # other outline
         gap2 = np.inf
         for k in range(4):
-            for i in range(4):
-                j = (i + 1) % 4
-                gap2 = min(gap2, _point_segment_distance2(
-                    target_corners[k][0], target_corners[k][1], pursuer_corners[i][0],
-                    pursuer_corners[i][1], pursuer_corners[j][0], pursuer_corners[j][1]))
-                gap2 = min(gap2, _point_segment_distance2(
-                    pursuer_corners[k][0], pursuer_corners[k][1], target_corners[i][0],
-                    target_corners[i][1], target_corners[j][0], target_corners[j][1]))
+            gap2 = min(gap2, _box_distance2(p_in_t[k][0], p_in_t[k][1], f1, r1, w1),
+                       _box_distance2(t_in_p[k][0], t_in_p[k][1], f2, r2, w2))
         gap = sqrt(gap2)
     return gap, px, py, nx, ny
 

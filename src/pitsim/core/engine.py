@@ -33,7 +33,6 @@ from pitsim.core._jit import inline_jit, jit
 from pitsim.core.contact import (
     clearance_eq2,
     corner_geometry,
-    corner_points,
     outline_contact,
     point_velocity_global,
     to_body_frame,
@@ -419,9 +418,9 @@ def _outline_contact(target, pursuer, target_params, pursuer_params):
     apart = np.hypot(pursuer.X - target.X, pursuer.Y - target.Y) - radius
     if apart > NEAR_GAP:
         return apart, 0.0, 0.0, 0.0, 1.0
-    tc = corner_points(target.X, target.Y, target.heading, f1, r1, target_params.half_width)
-    pc = corner_points(pursuer.X, pursuer.Y, pursuer.heading, f2, r2, pursuer_params.half_width)
-    return outline_contact(tc, pc, NEAR_GAP)
+    return outline_contact((target.X, target.Y, target.heading, f1, r1, target_params.half_width),
+                           (pursuer.X, pursuer.Y, pursuer.heading, f2, r2,
+                            pursuer_params.half_width), NEAR_GAP)
 
 
 @jit

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pitsim.core._jit import inline_jit, jit
+from pitsim.core._jit import jit
 from pitsim.core.types import GRAVITY
 from pitsim.core.vehicle import wheel_loads
 
@@ -58,13 +58,13 @@ def table_array(tables):
     return out
 
 
-@inline_jit
+@jit
 def has_table(tab, channel):
     """Whether channel has a table (tab: table_array)."""
     return tab[channel, 0] > 0.0
 
 
-@inline_jit
+@jit
 def table_value(tab, channel, time):
     """The value of a table at ``time``, linear between its points; 0 for an absent one
     (tab: table_array)."""

@@ -214,7 +214,7 @@ def _toward(value, goal, change):
     return min(goal, value + change)
 
 
-@inline_jit
+@jit
 def _pursuer_plan(time, scenario, params, tables):
     """The pursuer's road-wheel angle [rad] as planned: its steering table if it has one,
     else the ramp of Eq. 1 towards the target."""
@@ -337,19 +337,36 @@ def _update_controls(controls, out, k, t, y, contact_time, scenario, target_para
     return Controls(driver_steer, target_pressures, pursuer_pressures, evade_side)
 
 
-@jit
+@inline_jit
 def _inputs_at(time, controls, reached, contact_time, scenario, target_params, pursuer_params,
                tables):
-    """_car_inputs at ``time`` with the tables (if any) evaluated there."""
-    if tables.shape[1] == 1:  # no table at all (control.table_array)
-        values = (0.0, 0.0, 0.0, _ramp_plan(time, scenario, pursuer_params), 0.0, 0.0)
-    else:
-        values = _table_values(tables, time, scenario, target_params, pursuer_params)
+    """_car_inputs at ``time`` with the tables (if any) evaluated there. A run without any
+    table (control.table_array: one column) never hands the array to a compiled call: each
+    such call counts a reference to it, atomically, a fifth of the run's time once."""
+    if tables.shape[1] == 1:
+        return _plain_inputs(time, controls, reached, contact_time, scenario, pursuer_params)
+    return _table_inputs(time, controls, reached, contact_time, scenario, target_params,
+                         pursuer_params, tables)
+
+
+@jit
+def _plain_inputs(time, controls, reached, contact_time, scenario, pursuer_params):
+    """_car_inputs at ``time`` of a run without any table."""
+    values = (0.0, 0.0, 0.0, _ramp_plan(time, scenario, pursuer_params), 0.0, 0.0)
     return _car_inputs(time, values, controls, scenario, pursuer_params, reached,
                        contact_time)
 
 
-@inline_jit
+@jit
+def _table_inputs(time, controls, reached, contact_time, scenario, target_params,
+                  pursuer_params, tables):
+    """_car_inputs at ``time`` with the tables evaluated there."""
+    values = _table_values(tables, time, scenario, target_params, pursuer_params)
+    return _car_inputs(time, values, controls, scenario, pursuer_params, reached,
+                       contact_time)
+
+
+@jit
 def _table_values(tables, time, scenario, target_params, pursuer_params):
     """What the tables ask of both cars at ``time``: (target road-wheel angle [rad], target
     brake pressure [Pa] on each wheel, target traction [N], the pursuer's planned road-wheel
@@ -365,7 +382,7 @@ def _table_values(tables, time, scenario, target_params, pursuer_params):
             _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
 
 
-@inline_jit
+@jit
 def _table_drive(tables, channel, time, params):
     """Traction demand [N] of a throttle table: M x the demanded acceleration."""
     if not has_table(tables, channel):
@@ -717,9 +734,18 @@ def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, c
 
 
 @inline_jit
-def _bicycle_inputs(z, time, car, scenario, params, options, tables):
-    """(road-wheel angle [rad], longitudinal acceleration [m/s^2]) of one car before the
-    contact; car 0 is the target (its steering table or straight), 1 the pursuer."""
+def _bicycle_inputs(time, car, scenario, params, options, tables):
+    """(road-wheel angle [rad], longitudinal acceleration demand [m/s^2]) of one car before
+    the contact; car 0 is the target (its steering table or straight), 1 the pursuer (as
+    _inputs_at, the array goes to a compiled call only if there are tables)."""
+    if tables.shape[1] == 1:
+        return (0.0 if car == 0 else _ramp_plan(time, scenario, params)), 0.0
+    return _table_bicycle_inputs(time, car, scenario, params, options, tables)
+
+
+@jit
+def _table_bicycle_inputs(time, car, scenario, params, options, tables):
+    """_bicycle_inputs from the tables."""
     first = TARGET_STEER if car == 0 else PURSUER_STEER
     if car == 0:
         steer = table_value(tables, TARGET_STEER, time) / params.steering_ratio
@@ -730,15 +756,16 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
         limit = options.road_friction * GRAVITY
         accel = max(-limit, min(limit, table_value(tables, first + 2, time)
                                 - table_value(tables, first + 1, time)))
-        if z[5] <= 0.0 and accel < 0.0:
-            accel = 0.0  # brakes stop a car, they do not reverse it
     return steer, accel
 
 
-@inline_jit
-def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
-    """dz/dt of a bicycle-model state z (an array or a tuple of 6), as a tuple."""
-    steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
+@jit
+def _bicycle_state_derivatives(z, inputs, params, options):
+    """dz/dt of a bicycle-model state z (an array or a tuple of 6) under inputs
+    (_bicycle_inputs), as a tuple."""
+    steer, accel = inputs
+    if z[5] <= 0.0 and accel < 0.0:
+        accel = 0.0  # brakes stop a car, they do not reverse it
     dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
                                   options.slip_model, options.collision_model)
     dX, dY, dpsi = pose_rates(z[2], z[5], z[3], z[4])
@@ -755,13 +782,13 @@ def _bicycle_stage(z, k, h):
 @jit
 def _bicycle_rk4(z, time, h, car, scenario, params, options, tables):
     """One classical RK4 step h of a car's bicycle model from the state z (array of 6)."""
-    k1 = _bicycle_state_derivatives(z, time, car, scenario, params, options, tables)
-    k2 = _bicycle_state_derivatives(_bicycle_stage(z, k1, 0.5 * h), time + 0.5 * h, car,
-                                    scenario, params, options, tables)
-    k3 = _bicycle_state_derivatives(_bicycle_stage(z, k2, 0.5 * h), time + 0.5 * h, car,
-                                    scenario, params, options, tables)
-    k4 = _bicycle_state_derivatives(_bicycle_stage(z, k3, h), time + h, car, scenario, params,
-                                    options, tables)
+    start = _bicycle_inputs(time, car, scenario, params, options, tables)
+    middle = _bicycle_inputs(time + 0.5 * h, car, scenario, params, options, tables)
+    end = _bicycle_inputs(time + h, car, scenario, params, options, tables)
+    k1 = _bicycle_state_derivatives(z, start, params, options)
+    k2 = _bicycle_state_derivatives(_bicycle_stage(z, k1, 0.5 * h), middle, params, options)
+    k3 = _bicycle_state_derivatives(_bicycle_stage(z, k2, 0.5 * h), middle, params, options)
+    k4 = _bicycle_state_derivatives(_bicycle_stage(z, k3, h), end, params, options)
     w = h / 6.0
     out = np.empty(6)
     for i in range(6):
@@ -1038,11 +1065,12 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     last_dx = last_y = gap = np.nan
     for i in range(n_pre):
         ti = pre_t[i]
-        steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
-        target_steer = _target_table_steer(tables, ti, target_params)
+        steer, target_steer = _pre_impact_steering(ti, scenario, target_params,
+                                                   pursuer_params, tables)
         target = VehicleState(pre_zt[i, 0], 0.0, 0.0, scenario.speed, 0.0, 0.0, 0.0, 0.0)
         if moving:
-            target = _bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0)
+            target = _bicycle_state(_row6(pre_zt, i), target_steer, target_params, options,
+                                    0.0)
         # while only its X changes (driving straight before steer_start) the pursuer's state
         # is the previous one moved along X: the same numbers without the tire model
         if steer == last_steer and _same_but_x(pre_zp, i):
@@ -1050,7 +1078,7 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
                                    pursuer.vx, pursuer.vy, pursuer.yaw_rate, pursuer.roll_rate,
                                    pursuer.roll_angle)
         else:
-            pursuer = _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift)
+            pursuer = _bicycle_state(_row6(pre_zp, i), steer, pursuer_params, options, shift)
         last_steer = steer
         # fast path: while both drive straight with the same relative pose (to 1e-9 m), the
         # gap is the previous one (the separating-axis test in full is most of this loop)
@@ -1081,7 +1109,23 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
 
 
-@jit
+@inline_jit
+def _row6(z, i):
+    """Row i of bicycle-model states as a tuple (no array view)."""
+    return z[i, 0], z[i, 1], z[i, 2], z[i, 3], z[i, 4], z[i, 5]
+
+
+@inline_jit
+def _pre_impact_steering(time, scenario, target_params, pursuer_params, tables):
+    """(pursuer's planned, target's) road-wheel angles [rad] before the contact (as
+    _inputs_at, the array goes to a compiled call only if there are tables)."""
+    if tables.shape[1] == 1:
+        return _ramp_plan(time, scenario, pursuer_params), 0.0
+    return (_pursuer_plan(time, scenario, pursuer_params, tables),
+            _target_table_steer(tables, time, target_params))
+
+
+@inline_jit
 def _same_but_x(z, i):
     """Whether row i of bicycle states equals row i - 1 but for X (column 0)."""
     if i == 0:
@@ -1092,7 +1136,7 @@ def _same_but_x(z, i):
     return True
 
 
-@inline_jit
+@jit
 def _target_table_steer(tables, time, params):
     """The target's road-wheel angle from its steering table [rad] (0 without one)."""
     if not has_table(tables, TARGET_STEER):

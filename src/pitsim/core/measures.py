@@ -130,31 +130,37 @@ RunSummary = NamedTuple("RunSummary", [(name, float) for name in METRIC_NAMES])
 
 
 @jit
-def target_load_transfer(raw, k, target_params, options):
-    """The target's LTR at sample k of a RunOutput, from its recorded state, steering, brake
-    pressures and traction (the tire forces of Eqs. 4-5 and the roll state of Eq. 6)."""
-    row = raw.target[k]
-    state = VehicleState(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7])
-    pressures = (raw.brake_pressure[k, 0], raw.brake_pressure[k, 1], raw.brake_pressure[k, 2],
-                 raw.brake_pressure[k, 3])
-    _, lateral, _ = tire_forces(state, raw.target_steer[k], pressures, raw.drive_force[k],
-                                target_params, options.road_friction, options.slip_model,
+def target_load_transfer(state, steer, pressures, drive_force, target_params, options):
+    """The target's LTR at one recorded sample: its VehicleState, road-wheel angle [rad],
+    brake pressures [Pa] and traction [N] (the tire forces of Eqs. 4-5 and the roll state of
+    Eq. 6)."""
+    _, lateral, _ = tire_forces(state, steer, pressures, drive_force, target_params,
+                                options.road_friction, options.slip_model,
                                 options.collision_model)
-    return load_transfer_ratio(row[7], row[6], lateral, target_params)
+    return load_transfer_ratio(state.roll_angle, state.roll_rate, lateral, target_params)
 
 
 @jit
 def load_transfer_series(raw, target_params, options):
     """The target's LTR at every sample of a RunOutput [-]."""
     out = np.empty(raw.n_samples)
+    target = raw.target
+    brake = raw.brake_pressure
+    steer = raw.target_steer
+    drive = raw.drive_force
     for k in range(raw.n_samples):
-        out[k] = target_load_transfer(raw, k, target_params, options)
+        state = VehicleState(target[k, 0], target[k, 1], target[k, 2], target[k, 3],
+                             target[k, 4], target[k, 5], target[k, 6], target[k, 7])
+        out[k] = target_load_transfer(state, steer[k],
+                                      (brake[k, 0], brake[k, 1], brake[k, 2], brake[k, 3]),
+                                      drive[k], target_params, options)
     return out
 
 
 @jit
 def mechanical_energy(row, params):
-    """Kinetic energy of the 4-DOF model plus the roll potential [J] of one VehicleState row.
+    """Kinetic energy of the 4-DOF model plus the roll potential [J] of one VehicleState (or
+    a row of 8 in its order).
 
     The potential of Eq. 6's roll moment (m_R g h - K_s) phi is (K_s - m_R g h) phi^2 / 2;
     with the kinetic energy of the mass matrix of Eqs. 4-6 (vehicle.kinetic_energy) this is
@@ -244,12 +250,23 @@ def window_checks(row, target_params, pursuer_params):
 
 
 @jit
+def _row_state(states, k):
+    """Row k of recorded states (n x 8) as a VehicleState (no array view)."""
+    return VehicleState(states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4],
+                        states[k, 5], states[k, 6], states[k, 7])
+
+
+@jit
 def run_summary(raw, target_params, pursuer_params, load_transfer):
     """RunSummary of a RunOutput (pitsim.core.engine) whose status is OK; load_transfer: its
     ``load_transfer_series``. Its ``validity`` is 0 or the INVALID_* bits of the checks that
     failed (the thresholds above; docs/design.md)."""
     n = raw.n_samples
     contacts = raw.contacts
+    target = raw.target
+    pursuer = raw.pursuer
+    time = raw.time
+    gap = raw.gap
     peak_yaw = 0.0
     peak_yaw_time = raw.time[0]
     peak_j = 0.0
@@ -264,22 +281,22 @@ def run_summary(raw, target_params, pursuer_params, load_transfer):
         ltr = abs(load_transfer[k])
         if ltr > peak_ltr:
             peak_ltr = ltr
-            peak_ltr_time = raw.time[k]
-        r = raw.target[k, 5]
+            peak_ltr_time = time[k]
+        r = target[k, 5]
         if abs(r) > peak_yaw:
             peak_yaw = abs(r)
-            peak_yaw_time = raw.time[k]
-        j = skid_spin_index(raw.target[k, 4], r,
-                            steady_state_sideslip_weight(raw.target[k, 3], target_params))
+            peak_yaw_time = time[k]
+        j = skid_spin_index(target[k, 4], r,
+                            steady_state_sideslip_weight(target[k, 3], target_params))
         if j > peak_j:
             peak_j = j
-            peak_j_time = raw.time[k]
-        heading = abs(raw.target[k, 2] - heading_0)
+            peak_j_time = time[k]
+        heading = abs(target[k, 2] - heading_0)
         if heading > max_heading:
             max_heading = heading
-        if raw.gap[k] < min_gap:
-            min_gap = raw.gap[k]
-        max_roll = max(max_roll, abs(raw.target[k, 7]), abs(raw.pursuer[k, 7]))
+        if gap[k] < min_gap:
+            min_gap = gap[k]
+        max_roll = max(max_roll, abs(target[k, 7]), abs(pursuer[k, 7]))
     last_end = 0.0
     last_start = 0.0
     episodes = 0.0
@@ -293,12 +310,13 @@ def run_summary(raw, target_params, pursuer_params, load_transfer):
     reference = np.nan
     energy_gain = 0.0
     powered = False
+    drive = raw.drive_force
     for k in range(n):
-        if raw.time[k] < window_end:
+        if time[k] < window_end:
             continue
-        powered = powered or raw.drive_force[k] > 0.0
-        energy = mechanical_energy(raw.target[k], target_params) \
-            + mechanical_energy(raw.pursuer[k], pursuer_params)
+        powered = powered or drive[k] > 0.0
+        energy = mechanical_energy(_row_state(target, k), target_params) \
+            + mechanical_energy(_row_state(pursuer, k), pursuer_params)
         if np.isnan(reference):
             reference = energy
         energy_gain = max(energy_gain, energy - reference)

@@ -687,7 +687,7 @@ def _tire_rate(vx, vy, params):
     return max(lateral, yaw)
 
 
-@jit
+@inline_jit
 def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
                  target_params, pursuer_params, options, tables):
     """One RK4 step of H = m time_step without contact force (_coarse_count allows it), the m

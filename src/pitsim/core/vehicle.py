@@ -56,7 +56,7 @@ def wheel_forces_in_body(front, rear, fl, fr, rl, rr, steer, params, collision_m
     """
     c = 1.0
     s = 0.0
-    if collision_model != PAPER_LITERAL:
+    if collision_model != PAPER_LITERAL and steer != 0.0:  # cos 0 = 1, sin 0 = 0 exactly
         c = cos(steer)
         s = sin(steer)
     front_x = fl + fr

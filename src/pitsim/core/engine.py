@@ -34,7 +34,6 @@ from pitsim.core.contact import (
     clearance_eq2,
     corner_geometry,
     outline_contact,
-    outline_corners,
     point_velocity_global,
     to_body_frame,
 )
@@ -215,7 +214,7 @@ def _toward(value, goal, change):
     return min(goal, value + change)
 
 
-@inline_jit
+@jit
 def _pursuer_plan(time, scenario, params, tables):
     """The pursuer's road-wheel angle [rad] as planned: its steering table if it has one,
     else the ramp of Eq. 1 towards the target."""
@@ -279,6 +278,21 @@ class Controls(NamedTuple):
 NO_CONTROLS = Controls(0.0, NO_BRAKING, NO_BRAKING, 0.0)
 
 
+class KnownForce(NamedTuple):
+    """The compliant contact force at a state, when the engine has it already (the end of
+    the previous RK4 substep is the start of the next): global frame, as _contact_force."""
+
+    valid: bool
+    fx: float  # [N]
+    fy: float
+    fn: float  # normal force [N]
+    px: float  # contact point [m]
+    py: float
+
+
+NO_FORCE = KnownForce(False, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 @jit
 def _rate_limited_pressures(previous, command, rate, period):
     return (rate_limited(previous[0], command[0], rate, period),
@@ -323,19 +337,36 @@ def _update_controls(controls, out, k, t, y, contact_time, scenario, target_para
     return Controls(driver_steer, target_pressures, pursuer_pressures, evade_side)
 
 
-@jit
+@inline_jit
 def _inputs_at(time, controls, reached, contact_time, scenario, target_params, pursuer_params,
                tables):
-    """_car_inputs at ``time`` with the tables (if any) evaluated there."""
-    if tables.shape[1] == 1:  # no table at all (control.table_array)
-        values = (0.0, 0.0, 0.0, _ramp_plan(time, scenario, pursuer_params), 0.0, 0.0)
-    else:
-        values = _table_values(tables, time, scenario, target_params, pursuer_params)
+    """_car_inputs at ``time`` with the tables (if any) evaluated there. A run without any
+    table (control.table_array: one column) never hands the array to a compiled call: each
+    such call counts a reference to it, atomically, a fifth of the run's time once."""
+    if tables.shape[1] == 1:
+        return _plain_inputs(time, controls, reached, contact_time, scenario, pursuer_params)
+    return _table_inputs(time, controls, reached, contact_time, scenario, target_params,
+                         pursuer_params, tables)
+
+
+@jit
+def _plain_inputs(time, controls, reached, contact_time, scenario, pursuer_params):
+    """_car_inputs at ``time`` of a run without any table."""
+    values = (0.0, 0.0, 0.0, _ramp_plan(time, scenario, pursuer_params), 0.0, 0.0)
     return _car_inputs(time, values, controls, scenario, pursuer_params, reached,
                        contact_time)
 
 
-@inline_jit
+@jit
+def _table_inputs(time, controls, reached, contact_time, scenario, target_params,
+                  pursuer_params, tables):
+    """_car_inputs at ``time`` with the tables evaluated there."""
+    values = _table_values(tables, time, scenario, target_params, pursuer_params)
+    return _car_inputs(time, values, controls, scenario, pursuer_params, reached,
+                       contact_time)
+
+
+@jit
 def _table_values(tables, time, scenario, target_params, pursuer_params):
     """What the tables ask of both cars at ``time``: (target road-wheel angle [rad], target
     brake pressure [Pa] on each wheel, target traction [N], the pursuer's planned road-wheel
@@ -351,7 +382,7 @@ def _table_values(tables, time, scenario, target_params, pursuer_params):
             _table_drive(tables, PURSUER_THROTTLE, time, pursuer_params))
 
 
-@inline_jit
+@jit
 def _table_drive(tables, channel, time, params):
     """Traction demand [N] of a throttle table: M x the demanded acceleration."""
     if not has_table(tables, channel):
@@ -404,10 +435,9 @@ def _outline_contact(target, pursuer, target_params, pursuer_params):
     apart = np.hypot(pursuer.X - target.X, pursuer.Y - target.Y) - radius
     if apart > NEAR_GAP:
         return apart, 0.0, 0.0, 0.0, 1.0
-    tc = outline_corners(target.X, target.Y, target.heading, f1, r1, target_params.half_width)
-    pc = outline_corners(pursuer.X, pursuer.Y, pursuer.heading, f2, r2,
-                         pursuer_params.half_width)
-    return outline_contact(tc, pc, NEAR_GAP)
+    return outline_contact((target.X, target.Y, target.heading, f1, r1, target_params.half_width),
+                           (pursuer.X, pursuer.Y, pursuer.heading, f2, r2,
+                            pursuer_params.half_width), NEAR_GAP)
 
 
 @jit
@@ -499,12 +529,15 @@ def _contact_force(target, pursuer, crush, scenario, coefficients, target_params
 
 @jit
 def _pair_derivatives(target, pursuer, inputs, crush, scenario, coefficients, target_params,
-                      pursuer_params, options):
+                      pursuer_params, options, known):
     """Both cars' 4-DOF derivatives (VehicleStates) under ``inputs`` (_car_inputs at this
-    time); crush < 0: no contact in this step."""
+    time); crush < 0: no contact force possible at this state; known: the contact force at
+    this state if already computed (a KnownForce)."""
     target_steer, pressures, drive, steer, pursuer_pressures, pursuer_drive = inputs
     fx = fy = fn = px = py = 0.0
-    if crush >= 0.0:
+    if known.valid:
+        fx, fy, fn, px, py = known.fx, known.fy, known.fn, known.px, known.py
+    elif crush >= 0.0:
         fx, fy, fn, px, py, _, _, _, _ = _contact_force(target, pursuer, crush, scenario,
                                                        coefficients, target_params,
                                                        pursuer_params)
@@ -555,30 +588,40 @@ def _rk4_sum(s, k1, k2, k3, k4, h):
 
 @jit
 def _pair_rk4(y, h, crush, start, middle, end, scenario, coefficients, target_params,
-              pursuer_params, options):
+              pursuer_params, options, known, reach):
     """One classical RK4 step of both cars' 4-DOF models with the compliant contact; start,
     middle, end: both cars' inputs (_car_inputs) at the beginning, middle and end of the step
-    (the controllers' outputs held, the tables following time)."""
-    t0, p0, a, b = _pair_stages(y, h, crush, start, middle, end, scenario, coefficients,
-                                target_params, pursuer_params, options)
+    (the controllers' outputs held, the tables following time); known: the contact force at
+    y if computed (KnownForce); reach: (gap + crush at y [m], 2 x a bound of the closing
+    speed [m/s]): a stage a time tau into the step looks for a contact force only if
+    gap + crush <= reach tau + 1e-3 (the test that _post_impact makes for the whole step)."""
+    margin, rate = reach
+    half = crush if margin <= rate * 0.5 * h + 1e-3 else -1.0
+    t0, p0, a, b = _pair_stages(y, h, (crush, half, crush), start, middle, end, scenario,
+                                coefficients, target_params, pursuer_params, options, known)
     return _pack(_rk4_sum(t0, a[0], a[1], a[2], a[3], h),
                  _rk4_sum(p0, b[0], b[1], b[2], b[3], h))
 
 
 @jit
-def _pair_stages(y, h, crush, start, middle, end, scenario, coefficients, target_params,
-                 pursuer_params, options):
+def _pair_stages(y, h, crushes, start, middle, end, scenario, coefficients, target_params,
+                 pursuer_params, options, known):
     """Both cars' states at the start of an RK4 step and the four stage derivatives of each
-    (target a, pursuer b), as _pair_rk4 uses them."""
+    (target a, pursuer b), as _pair_rk4 uses them; crushes: the crush for the stage at the
+    start, the two in the middle and the one at the end (< 0: no contact force possible
+    there); known: the contact force at y if already computed (KnownForce)."""
+    first, middle_crush, last = crushes
     t0, p0 = _unpack(y)
-    a1, b1 = _pair_derivatives(t0, p0, start, crush, scenario, coefficients, target_params,
-                               pursuer_params, options)
-    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), middle, crush,
-                               scenario, coefficients, target_params, pursuer_params, options)
-    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), middle, crush,
-                               scenario, coefficients, target_params, pursuer_params, options)
-    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, crush, scenario,
-                               coefficients, target_params, pursuer_params, options)
+    a1, b1 = _pair_derivatives(t0, p0, start, first, scenario, coefficients, target_params,
+                               pursuer_params, options, known)
+    a2, b2 = _pair_derivatives(_step(t0, a1, 0.5 * h), _step(p0, b1, 0.5 * h), middle,
+                               middle_crush, scenario, coefficients, target_params,
+                               pursuer_params, options, NO_FORCE)
+    a3, b3 = _pair_derivatives(_step(t0, a2, 0.5 * h), _step(p0, b2, 0.5 * h), middle,
+                               middle_crush, scenario, coefficients, target_params,
+                               pursuer_params, options, NO_FORCE)
+    a4, b4 = _pair_derivatives(_step(t0, a3, h), _step(p0, b3, h), end, last, scenario,
+                               coefficients, target_params, pursuer_params, options, NO_FORCE)
     return t0, p0, (a1, a2, a3, a4), (b1, b2, b3, b4)
 
 
@@ -644,7 +687,7 @@ def _tire_rate(vx, vy, params):
     return max(lateral, yaw)
 
 
-@jit
+@inline_jit
 def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, coefficients,
                  target_params, pursuer_params, options, tables):
     """One RK4 step of H = m time_step without contact force (_coarse_count allows it), the m
@@ -659,8 +702,8 @@ def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, c
                         pursuer_params, tables)
     end = _inputs_at(t + big, controls, reached, t_first, scenario, target_params,
                      pursuer_params, tables)
-    t0, p0, a, b = _pair_stages(y, big, -1.0, start, middle, end, scenario, coefficients,
-                                target_params, pursuer_params, options)
+    t0, p0, a, b = _pair_stages(y, big, (-1.0, -1.0, -1.0), start, middle, end, scenario,
+                                coefficients, target_params, pursuer_params, options, NO_FORCE)
     separated = False
     gap = 0.0
     target = t0
@@ -691,9 +734,18 @@ def _coarse_step(out, k, t, y, m, crush, controls, reached, t_first, scenario, c
 
 
 @inline_jit
-def _bicycle_inputs(z, time, car, scenario, params, options, tables):
-    """(road-wheel angle [rad], longitudinal acceleration [m/s^2]) of one car before the
-    contact; car 0 is the target (its steering table or straight), 1 the pursuer."""
+def _bicycle_inputs(time, car, scenario, params, options, tables):
+    """(road-wheel angle [rad], longitudinal acceleration demand [m/s^2]) of one car before
+    the contact; car 0 is the target (its steering table or straight), 1 the pursuer (as
+    _inputs_at, the array goes to a compiled call only if there are tables)."""
+    if tables.shape[1] == 1:
+        return (0.0 if car == 0 else _ramp_plan(time, scenario, params)), 0.0
+    return _table_bicycle_inputs(time, car, scenario, params, options, tables)
+
+
+@jit
+def _table_bicycle_inputs(time, car, scenario, params, options, tables):
+    """_bicycle_inputs from the tables."""
     first = TARGET_STEER if car == 0 else PURSUER_STEER
     if car == 0:
         steer = table_value(tables, TARGET_STEER, time) / params.steering_ratio
@@ -704,30 +756,44 @@ def _bicycle_inputs(z, time, car, scenario, params, options, tables):
         limit = options.road_friction * GRAVITY
         accel = max(-limit, min(limit, table_value(tables, first + 2, time)
                                 - table_value(tables, first + 1, time)))
-        if z[5] <= 0.0 and accel < 0.0:
-            accel = 0.0  # brakes stop a car, they do not reverse it
     return steer, accel
 
 
-@inline_jit
-def _bicycle_state_derivatives(z, time, car, scenario, params, options, tables):
-    steer, accel = _bicycle_inputs(z, time, car, scenario, params, options, tables)
+@jit
+def _bicycle_state_derivatives(z, inputs, params, options):
+    """dz/dt of a bicycle-model state z (an array or a tuple of 6) under inputs
+    (_bicycle_inputs), as a tuple."""
+    steer, accel = inputs
+    if z[5] <= 0.0 and accel < 0.0:
+        accel = 0.0  # brakes stop a car, they do not reverse it
     dvy, dr = bicycle_derivatives(z[5], z[3], z[4], steer, params, options.road_friction,
                                   options.slip_model, options.collision_model)
     dX, dY, dpsi = pose_rates(z[2], z[5], z[3], z[4])
-    return np.array([dX, dY, dpsi, dvy, dr, accel])
+    return (dX, dY, dpsi, dvy, dr, accel)
+
+
+@inline_jit
+def _bicycle_stage(z, k, h):
+    """z + h k for bicycle-model states, as a tuple (no heap allocation)."""
+    return (z[0] + h * k[0], z[1] + h * k[1], z[2] + h * k[2], z[3] + h * k[3],
+            z[4] + h * k[4], z[5] + h * k[5])
 
 
 @jit
 def _bicycle_rk4(z, time, h, car, scenario, params, options, tables):
-    k1 = _bicycle_state_derivatives(z, time, car, scenario, params, options, tables)
-    k2 = _bicycle_state_derivatives(z + 0.5 * h * k1, time + 0.5 * h, car, scenario, params,
-                                    options, tables)
-    k3 = _bicycle_state_derivatives(z + 0.5 * h * k2, time + 0.5 * h, car, scenario, params,
-                                    options, tables)
-    k4 = _bicycle_state_derivatives(z + h * k3, time + h, car, scenario, params, options,
-                                    tables)
-    return z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    """One classical RK4 step h of a car's bicycle model from the state z (array of 6)."""
+    start = _bicycle_inputs(time, car, scenario, params, options, tables)
+    middle = _bicycle_inputs(time + 0.5 * h, car, scenario, params, options, tables)
+    end = _bicycle_inputs(time + h, car, scenario, params, options, tables)
+    k1 = _bicycle_state_derivatives(z, start, params, options)
+    k2 = _bicycle_state_derivatives(_bicycle_stage(z, k1, 0.5 * h), middle, params, options)
+    k3 = _bicycle_state_derivatives(_bicycle_stage(z, k2, 0.5 * h), middle, params, options)
+    k4 = _bicycle_state_derivatives(_bicycle_stage(z, k3, h), end, params, options)
+    w = h / 6.0
+    out = np.empty(6)
+    for i in range(6):
+        out[i] = z[i] + w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return out
 
 
 @jit
@@ -999,11 +1065,12 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     last_dx = last_y = gap = np.nan
     for i in range(n_pre):
         ti = pre_t[i]
-        steer = _pursuer_plan(ti, scenario, pursuer_params, tables)  # ti <= t_first
-        target_steer = _target_table_steer(tables, ti, target_params)
+        steer, target_steer = _pre_impact_steering(ti, scenario, target_params,
+                                                   pursuer_params, tables)
         target = VehicleState(pre_zt[i, 0], 0.0, 0.0, scenario.speed, 0.0, 0.0, 0.0, 0.0)
         if moving:
-            target = _bicycle_state(pre_zt[i], target_steer, target_params, options, 0.0)
+            target = _bicycle_state(_row6(pre_zt, i), target_steer, target_params, options,
+                                    0.0)
         # while only its X changes (driving straight before steer_start) the pursuer's state
         # is the previous one moved along X: the same numbers without the tire model
         if steer == last_steer and _same_but_x(pre_zp, i):
@@ -1011,7 +1078,7 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
                                    pursuer.vx, pursuer.vy, pursuer.yaw_rate, pursuer.roll_rate,
                                    pursuer.roll_angle)
         else:
-            pursuer = _bicycle_state(pre_zp[i], steer, pursuer_params, options, shift)
+            pursuer = _bicycle_state(_row6(pre_zp, i), steer, pursuer_params, options, shift)
         last_steer = steer
         # fast path: while both drive straight with the same relative pose (to 1e-9 m), the
         # gap is the previous one (the separating-axis test in full is most of this loop)
@@ -1042,7 +1109,23 @@ def _pre_impact(out, scenario, target_params, pursuer_params, options, tables, n
     return STATUS_OK, n_pre - 1, t_first, y, geometry, closing
 
 
-@jit
+@inline_jit
+def _row6(z, i):
+    """Row i of bicycle-model states as a tuple (no array view)."""
+    return z[i, 0], z[i, 1], z[i, 2], z[i, 3], z[i, 4], z[i, 5]
+
+
+@inline_jit
+def _pre_impact_steering(time, scenario, target_params, pursuer_params, tables):
+    """(pursuer's planned, target's) road-wheel angles [rad] before the contact (as
+    _inputs_at, the array goes to a compiled call only if there are tables)."""
+    if tables.shape[1] == 1:
+        return _ramp_plan(time, scenario, pursuer_params), 0.0
+    return (_pursuer_plan(time, scenario, pursuer_params, tables),
+            _target_table_steer(tables, time, target_params))
+
+
+@inline_jit
 def _same_but_x(z, i):
     """Whether row i of bicycle states equals row i - 1 but for X (column 0)."""
     if i == 0:
@@ -1053,7 +1136,7 @@ def _same_but_x(z, i):
     return True
 
 
-@inline_jit
+@jit
 def _target_table_steer(tables, time, params):
     """The target's road-wheel angle from its steering table [rad] (0 without one)."""
     if not has_table(tables, TARGET_STEER):
@@ -1208,12 +1291,18 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
     reached = _pursuer_plan(t_first, scenario, pursuer_params, tables)
     gap_now = gap
     next_control = t
+    known = NO_FORCE  # the contact force at y, once a substep has computed it
     while t < t_end - 1e-12 and k < n_max - 2:
         h = min(dt, t_end - t)
-        # no contact force is possible in this step if the outlines cannot close the gap
+        # no contact force is possible in this step if the outlines cannot close the gap:
+        # the fixed path bounds the closing speed by the sum of the speeds (its reference
+        # numbers depend on where it takes substeps), the fast one by the relative speed
+        if scenario.coarse_steps > 1:
+            bound = _relative_speed_bound(y, target_params, pursuer_params)
+        else:
+            bound = _closing_speed_bound(y, target_params, pursuer_params)
         step_crush = crush
-        if gap_now + crush > 2.0 * h * _closing_speed_bound(y, target_params, pursuer_params) \
-                + 1e-3:
+        if gap_now + crush > 2.0 * h * bound + 1e-3:
             step_crush = -1.0
         if t >= next_control - 1e-12:
             next_control += scenario.control_period
@@ -1229,6 +1318,7 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             if status != STATUS_OK:
                 return status, k, tr.n_contacts
             separated = separated or apart
+            known = NO_FORCE
             continue
         # while a contact force is possible, RK4 substeps resolve the compliant contact
         # (CONTACT_STEPS per recontact_duration: a 10 ms impulsive-limit recontact is not
@@ -1250,13 +1340,15 @@ def _post_impact(out, contacts, k, t, y, crush, gap, geometry, t_first, scenario
             end = _inputs_at(t + hs, controls, reached, t_first, scenario, target_params,
                              pursuer_params, tables)
             y = _pair_rk4(y, hs, step_crush, start, middle, end, scenario, coefficients,
-                          target_params, pursuer_params, options)
+                          target_params, pursuer_params, options, known,
+                          (gap + crush, 2.0 * bound))
             t = t + hs
             for i in range(16):
                 if not isfinite(y[i]):
                     return STATUS_NOT_FINITE, k, tr.n_contacts
             force = _compliant_force(y, crush, scenario, coefficients, target_params,
                                      pursuer_params)
+            known = KnownForce(True, force[0], force[1], force[2], force[3], force[4])
             fn = force[2]
             gap = force[7]
             if gap + crush > scenario.separation_distance:

@@ -540,6 +540,7 @@ def study_montecarlo(
     from pitsim.results import open_study
     from pitsim.studies.montecarlo import (
         Sample,
+        StoreArrays,
         plot_montecarlo,
         run_montecarlo,
         statistics,
@@ -567,11 +568,12 @@ def study_montecarlo(
                                progress=not quiet, workers=workers, fresh=fresh)
         # --resume of a finished store redoes these; on object storage they are written
         # locally first and uploaded (storage.local_folder)
-        stats = statistics(store, j_threshold, include_invalid)
+        arrays = StoreArrays(store)  # read once for the statistics and the plots
+        stats = statistics(arrays, j_threshold, include_invalid)
         with storage.local_folder(where) as folder:
             _write_json(folder / "statistics.json", stats)
             write_table(open_study(where).to_xarray(), folder / "results", table_format)
-            plotted = plot_montecarlo(store, folder, chosen, include_invalid=include_invalid)
+            plotted = plot_montecarlo(arrays, folder, chosen, include_invalid=include_invalid)
             written = write_case_timeseries(store, base, timeseries, folder,
                                             table_format) if timeseries > 0 else []
     except ConfigError as exc:

@@ -593,6 +593,25 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964
     return (low, high)
 
 
+class StoreArrays:
+    """The arrays of a finished case store, each read once and kept in memory: the
+    statistics and the plots read the same ones, and a read of 10^5 cases costs Zarr about
+    50 ms an array (a chunk file per 1000 cases)."""
+
+    def __init__(self, store):
+        self._group = storage.open_group(store, mode="r")
+        self._read: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._read:
+            self._read[name] = self._group[name][:]
+        return self._read[name]
+
+
+def _arrays(store) -> StoreArrays:
+    return store if isinstance(store, StoreArrays) else StoreArrays(store)
+
+
 def counted_cases(group, include_invalid: bool = False) -> np.ndarray:
     """Which cases of a case store enter the statistics: those that succeeded and, unless
     ``include_invalid``, whose physics is valid (metrics.Metrics.validity == 0)."""
@@ -611,7 +630,7 @@ def statistics(store, j_threshold: float, include_invalid: bool = False) -> dict
 
     if not math.isfinite(j_threshold):
         raise ConfigError(f"--j-threshold {j_threshold}: must be a finite number of m/s")
-    group = storage.open_group(store, mode="r")
+    group = _arrays(store)
     status = group["status"][:]
     succeeded = status == 0
     validity = group["validity"][:]
@@ -670,7 +689,7 @@ def plot_montecarlo(store, out: str | Path, risk_keys: tuple[str, str] | None,
 
     from pitsim.tables import save_figure_atomic
 
-    group = storage.open_group(store, mode="r")
+    group = _arrays(store)
     ok = counted_cases(group, include_invalid)
     out = Path(out)
     paths = []

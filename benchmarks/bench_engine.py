@@ -76,7 +76,7 @@ def reference_run(scenario: Scenario, core: SimpleNamespace):
     bicycle_derivatives, pose_rates = core.bicycle_derivatives, core.pose_rates
     quasi_static_roll, solve_impact = core.quasi_static_roll, core.solve_impact
     VehicleState, ContactGeometry = core.VehicleState, core.ContactGeometry
-    outline_corners, outline_contact = core.outline_corners, core.outline_contact
+    outline_contact = core.outline_contact
     point_velocity_global = core.point_velocity_global
     compliant_contact_gains = core.compliant_contact_gains
     planar_effective_mass = core.planar_effective_mass
@@ -137,8 +137,7 @@ def reference_run(scenario: Scenario, core: SimpleNamespace):
     length = (p.a + p.front_overhang, p.b + p.rear_overhang, p.half_width)
 
     def outlines(y):
-        return (outline_corners(y[0], y[1], y[2], *length),
-                outline_corners(y[8], y[9], y[10], *length))
+        return ((y[0], y[1], y[2], *length), (y[8], y[9], y[10], *length))
 
     crush = max(0.0, -outline_contact(*outlines(y0), math.inf)[0])
     mass = p.mass_rolling + p.mass_nonrolling

@@ -179,7 +179,12 @@ def _core_cache_index() -> Path | None:
         return None
 
 
-COMPILE_RECORD = "pitsim-compile-time.txt"  # beside numba's cache index: the last compile here
+def _compile_record(index: Path) -> Path:
+    """The file beside numba's cache of the core that says how long the last compile here
+    took; it outlives the cache of older sources (pitsim.core._jit)."""
+    from pitsim.core._jit import COMPILE_RECORD
+
+    return COMPILE_RECORD or index.parent / "pitsim-compile-time.txt"
 
 
 @contextlib.contextmanager
@@ -191,7 +196,7 @@ def _compiling_the_core(quiet: bool):
     if quiet or index is None or index.is_file():
         yield
         return
-    record = index.parent / COMPILE_RECORD
+    record = _compile_record(index)
     try:
         last = f"; the last compile here took {record.read_text().strip()}"
     except OSError:

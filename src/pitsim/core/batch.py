@@ -8,10 +8,10 @@ are padded with NaN to the longest (stack_rows)."""
 import typing
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numba.extending import overload
 
-from pitsim.core._jit import JIT_OPTIONS
+from pitsim.core._jit import JIT_OPTIONS, core_njit
 from pitsim.core.control import N_CHANNELS, InputTables
 from pitsim.core.measures import METRIC_NAMES, load_transfer_series, run_summary
 from pitsim.core.run import ManeuverParams, run_maneuver
@@ -90,7 +90,7 @@ def _from_row(kind, row, start):
 PART_STARTS = tuple(int(o) for o in np.cumsum([0] + [len(p._fields) for p in PARTS]))
 
 
-@njit(**JIT_OPTIONS)
+@core_njit()
 def unpack_case(r):
     """The core inputs of a packed row, with the types of a single run."""
     maneuver = from_row(ManeuverParams, r, PART_STARTS[0])
@@ -117,7 +117,7 @@ def unpack_case(r):
             InputTables(time, value, count))
 
 
-@njit(parallel=True, **JIT_OPTIONS)
+@core_njit(parallel=True)
 def run_batch(rows):
     """Run every packed case; returns (status (n,), summaries (n, N_SUMMARY)), a summary row
     being a RunSummary, columns in METRIC_NAMES order (NaN where the status is not OK)."""

@@ -4,9 +4,9 @@ inputs. A row is the NamedTuples of CRASH_PARTS in order, each field a float (th
 defined here only; batch.from_row converts back to the declared types)."""
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-from pitsim.core._jit import JIT_OPTIONS
+from pitsim.core._jit import core_njit
 from pitsim.core.batch import from_row
 from pitsim.core.measures import METRIC_NAMES, load_transfer_series, run_summary
 from pitsim.core.run import CONTACT_FIELDS
@@ -31,7 +31,7 @@ def pack_crash(crash, rule, target, pursuer, options) -> np.ndarray:
     return row
 
 
-@njit(**JIT_OPTIONS)
+@core_njit()
 def unpack_crash(r):
     """The core inputs of a packed crash row, with the types of a single crash."""
     return (from_row(CrashParams, r, CRASH_PART_STARTS[0]),
@@ -41,7 +41,7 @@ def unpack_crash(r):
             from_row(ModelOptions, r, CRASH_PART_STARTS[4]))
 
 
-@njit(parallel=True, **JIT_OPTIONS)
+@core_njit(parallel=True)
 def run_crash_batch(rows):
     """Run every packed collision; returns (status (n,), summaries (n, len(METRIC_NAMES)): a
     RunSummary per row, the first contact's row of the contact table (n, len(CONTACT_FIELDS)),

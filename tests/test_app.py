@@ -413,6 +413,54 @@ def test_the_risk_map_is_the_share_of_spin_outs(study_folder):
     assert mc.statistics is None  # no statistics.json written for this store
 
 
+def test_a_study_over_a_choice_shows_a_risk_bar_per_name_and_mirrored_sides_agree(tmp_path):
+    """A grid over a choice key (side) has a risk map with a bar per name at 0, 1, ... (its
+    values cannot be subtracted: the map failed and stayed empty, its error on the other
+    tab); the mirrored maneuver spins out exactly as the original (docs/conventions.md)."""
+    from pitsim.studies.grid import Axis, run_grid
+
+    run_grid([Axis.parse("side=left,right")], {}, tmp_path / "side", progress=False)
+    page = Explorer(tmp_path)
+    page.studies.open_study(tmp_path / "side")
+    assert page.studies.error.object == "" and page.live.error.object == ""
+    fig = page.studies.risk_pane.object
+    assert fig.xaxis[0].major_label_overrides == {0: "left", 1: "right"}
+    bars = fig.renderers[0].data_source.data
+    spin = page.studies.study.metrics["spin_out"]
+    assert list(bars["x"]) == [0.0, 1.0] and list(bars["top"]) == list(spin) == [1.0, 1.0]
+
+
+def test_a_study_that_fails_to_open_says_so_in_the_studies_panel(tmp_path):
+    """Open on a folder whose study is gone shows one error line in the studies panel, where
+    the person looks, and leaves the live run's error line alone."""
+    import shutil
+
+    from pitsim.studies.grid import Axis, run_grid
+
+    run_grid([Axis.parse("lateral_clearance=0.7")], {}, tmp_path / "gone", progress=False)
+    page = Explorer(tmp_path)
+    shutil.rmtree(tmp_path / "gone" / "results.zarr")
+    page.studies.study_open.clicks += 1
+    assert "no results.zarr (not a finished pitsim study folder)" in page.studies.error.object
+    assert page.live.error.object == ""
+
+
+def test_an_emptied_number_box_shows_the_default_and_runs_it():
+    """An emptied number box means the key's default, as an emptied TOML box does: the box
+    shows it (not NaN) and the run is the default's."""
+    page = Explorer()
+    set_control(page, "lateral_clearance", 0.6)
+    assert page.overrides == {"lateral_clearance": 0.6}
+    box = page.sidebar.widgets["lateral_clearance"]._value_edit  # the slider's number box
+    box.value = None  # what the browser sends for an emptied box
+    assert (box.value, page.sidebar.widgets["lateral_clearance"].value) == (0.8, 0.8)
+    assert page.overrides == {} and page.live.error.object == ""
+    assert page.live.view.result.metrics == Explorer().live.view.result.metrics
+    set_control(page, "lateral_clearance", 0.6)
+    set_control(page, "lateral_clearance", float("nan"))
+    assert page.sidebar.widgets["lateral_clearance"].value == 0.8 and page.overrides == {}
+
+
 def test_pitsim_app_serves_locally_warns_for_other_hosts_and_stops_on_ctrl_c(tmp_path):
     from pitsim.app.browser import free_port
 

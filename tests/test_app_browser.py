@@ -153,6 +153,72 @@ return rows && rows.length === 3 ? rows : null;""", 30)
     assert shown == index_deg_s(summary)
 
 
+def test_an_emptied_number_box_shows_the_default_and_takes_what_is_typed_next(page, tmp_path):
+    """Emptied, a number box showed NaN, and digits typed after it made "NaN5", which was
+    ignored; now it shows the key's default (the run is the default's) and takes them."""
+    before = browser.index_shown(page)
+    browser.type_value(page, "lateral_clearance", "0.6")
+    before = wait_index(page, before)
+    browser.empty_value(page, "lateral_clearance")
+    default = wait_index(page, before)
+    box = browser.input_element(page, "lateral_clearance")
+    assert box.get_attribute("value") == "0.8" and browser.error_shown(page) == ""
+    _, summary = pitsim_run(tmp_path)
+    assert default == index_deg_s(summary)
+    browser.type_at_end(page, "lateral_clearance", "5")
+    shown = wait_index(page, default)
+    _, summary = pitsim_run(tmp_path, "--set", "lateral_clearance=0.85")
+    assert shown == index_deg_s(summary)
+
+
+@pytest.fixture(scope="module")
+def choice_study_app(tmp_path_factory):
+    """An app whose folder holds a grid over a choice key (side) and a study that is
+    removed after the app has started."""
+    from pitsim.studies.grid import Axis, run_grid
+
+    folder = tmp_path_factory.mktemp("choice-studies")
+    run_grid([Axis.parse("side=left,right")], {}, folder / "a-side", progress=False)
+    run_grid([Axis.parse("lateral_clearance=0.7")], {}, folder / "b-gone", progress=False)
+    with browser.running_app(folder=folder) as (url, _):
+        yield url, folder
+
+
+def _select_study(driver, name: str) -> None:
+    browser.run_js(driver, """
+const m = models().find(m => m.type.endsWith('Select') && m.options.some(
+  o => Array.isArray(o) && o[1] === arguments[0]));
+m.value = m.options.find(o => o[1] === arguments[0])[0];""", name)
+
+
+def test_open_shows_a_study_over_a_choice_and_says_why_a_study_cannot_open(choice_study_app):
+    """Open on the folder selected, a grid over side: its cases, and a risk map with a bar
+    per side (the map failed on the names and stayed blank, its error on the other tab).
+    Open on a study removed meanwhile: the reason, on the studies tab."""
+    url, folder = choice_study_app
+    with browser.chrome() as driver:
+        browser.open_page(driver, url)
+        browser.run_js(driver, "models().find(m => m.type.endsWith('Tabs')).active = 1;")
+        browser.click_button(driver, "Open")  # "a-side" is selected
+        labels = browser.wait_for(driver, """
+const fig = models().find(m => m.type === 'Figure' && m.title && m.title.text.startsWith('Risk'));
+const axis = fig && fig.below.find(a => a.major_label_overrides);
+return axis && axis.major_label_overrides.size ? [...axis.major_label_overrides.values()] : null;
+""", 30)
+        assert labels == ["left", "right"]
+        assert browser.run_js(driver, "return textOf('study-error');") is None
+        assert browser.error_shown(driver) == ""
+        import shutil
+
+        shutil.rmtree(folder / "b-gone" / "results.zarr")
+        _select_study(driver, "b-gone")
+        browser.click_button(driver, "Open")
+        line = browser.wait_for(driver, "return textOf('study-error');", 30)
+        assert line == (f"error: {folder.resolve() / 'b-gone'}: no results.zarr (not a "
+                        "finished pitsim study folder)")
+        assert browser.error_shown(driver) == ""
+
+
 def test_an_uploaded_scenario_file_is_run_as_pitsim_run_runs_it(page, tmp_path):
     scenario = tmp_path / "upload.toml"
     scenario.write_text('speed = "50 mph"\nlateral_clearance = 1.0\nsteering_rate = 300\n')

@@ -32,6 +32,7 @@ __all__ = [
     "chromium_available",
     "chromium_paths",
     "click_button",
+    "empty_value",
     "error_shown",
     "free_port",
     "index_shown",
@@ -40,6 +41,7 @@ __all__ = [
     "run_js",
     "running_app",
     "set_and_time",
+    "type_at_end",
     "type_value",
     "wait_download",
     "wait_for",
@@ -240,6 +242,25 @@ def type_value(driver, key: str, text: str) -> None:
     element.click()  # then keys to the focused box (element.send_keys moves the caret)
     ActionChains(driver).key_down(Keys.CONTROL).send_keys("a").key_up(Keys.CONTROL) \
         .send_keys(text).send_keys(Keys.ENTER).perform()
+
+
+def empty_value(driver, key: str) -> None:
+    """Empty a control's box as a person does: select all, delete, leave it (Tab)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.keys import Keys
+
+    input_element(driver, key).click()
+    ActionChains(driver).key_down(Keys.CONTROL).send_keys("a").key_up(Keys.CONTROL) \
+        .send_keys(Keys.BACKSPACE).send_keys(Keys.TAB).perform()
+
+
+def type_at_end(driver, key: str, text: str) -> None:
+    """Type after what a control's box shows, and Enter."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.keys import Keys
+
+    input_element(driver, key).click()
+    ActionChains(driver).send_keys(Keys.END).send_keys(text).send_keys(Keys.ENTER).perform()
 
 
 def set_and_time(driver, key: str, value, timeout_ms: float = 10000,

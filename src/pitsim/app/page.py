@@ -38,8 +38,7 @@ class Explorer:
         self.overrides: dict = {}  # the keys set, as given (the CLI's --set overrides)
         self.live = LivePanel()
         self.sidebar = Sidebar(self.controls, self.folder, self._changed, self._download)
-        self.studies = StudiesPanel(self.folder, self.controls, self.show_error,
-                                    self.load_case)
+        self.studies = StudiesPanel(self.folder, self.controls, self.load_case)
         self.sidebar.reset_button.on_click(self._reset)
         self.sidebar.upload.param.watch(self._uploaded, "value")
         self.sidebar.pin_button.on_click(self.live.pin)

@@ -111,8 +111,16 @@ class Sidebar:
         return options
 
     def _changed(self, key, event):
-        if not self._syncing:
-            self.on_change(key, event.new)
+        if self._syncing:
+            return
+        c = self.controls[key]
+        if c.kind in ("number", "integer") and (event.new is None or event.new != event.new):
+            # an emptied box (None, or NaN from the slider's box) means the key's default, as
+            # an emptied TOML box does: the box shows it, instead of "NaN" that a number
+            # typed after it would join and be lost in
+            self.widgets[key].value = c.default
+            return
+        self.on_change(key, event.new)
 
     def show(self, scenario: Scenario, overrides: dict) -> None:
         """Show a scenario in the controls (its keys set as ``overrides``) without reporting

@@ -75,27 +75,33 @@ class Study:
         return {**self.base, **self._overrides[case]}
 
     def spin_out_probability(self, kx: str, ky: str, bins: int = 12):
-        """Share of the cases that spin out per cell of two keys (a grid's own values, or
-        ``bins`` equal bins of a Monte Carlo's samples): (x edges or values, y ..., P)."""
+        """Share of the cases that spin out per cell of two keys: (x cells, y cells, P), the
+        cells of a key being its values (a grid's, or the names of a choice) or the edges of
+        ``bins`` equal bins of a Monte Carlo's numeric samples."""
         ok = ~np.isnan(self.metrics["spin_out"])
         spin = self.metrics["spin_out"][ok]
-        x = self.inputs[kx][ok]
-        y = self.inputs[ky][ok]
-        if self.kind == "grid":
-            xv, xi = np.unique(x, return_inverse=True)
-            yv, yi = np.unique(y, return_inverse=True)
-            hits = np.zeros((len(xv), len(yv)))
-            count = np.zeros_like(hits)
-            np.add.at(hits, (xi, yi), spin)
-            np.add.at(count, (xi, yi), 1)
-        else:
-            xv = np.linspace(x.min(), x.max(), bins + 1)
-            yv = np.linspace(y.min(), y.max(), bins + 1)
-            count, _, _ = np.histogram2d(x, y, [xv, yv])
-            hits, _, _ = np.histogram2d(x, y, [xv, yv], weights=spin)
+        (xv, xi), (yv, yi) = (self._cells(k, ok, bins) for k in (kx, ky))
+        shape = (len(xv) - 1 if self.binned(kx) else len(xv),
+                 len(yv) - 1 if self.binned(ky) else len(yv))
+        hits = np.zeros(shape)
+        count = np.zeros(shape)
+        np.add.at(hits, (xi, yi), spin)
+        np.add.at(count, (xi, yi), 1)
         with np.errstate(invalid="ignore", divide="ignore"):
             return xv, yv, np.where(count > 0, hits / count, np.nan)
 
+    def binned(self, key: str) -> bool:
+        """Whether the risk map bins the key (a Monte Carlo's numeric samples)."""
+        return self.kind == "montecarlo" and self.inputs[key].dtype.kind in "fi"
+
+    def _cells(self, key: str, ok: np.ndarray, bins: int):
+        """(cells, the cell of each case in ``ok``): the key's values, or the edges of equal
+        bins (the last one closed) where it is binned."""
+        values = self.inputs[key][ok]
+        if not self.binned(key):
+            return np.unique(values, return_inverse=True)
+        edges = np.linspace(values.min(), values.max(), bins + 1)
+        return edges, np.clip(np.searchsorted(edges, values, side="right") - 1, 0, bins - 1)
 
 def _si_string(key: str, value):
     """A key's SI value as an exact override: the float with its SI unit."""

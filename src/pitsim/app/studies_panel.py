@@ -24,14 +24,13 @@ __all__ = ["StudiesPanel"]
 class StudiesPanel:
     """The studies found in ``folder``, the one opened (``study``) and its views.
 
-    ``show_error(message)`` shows a failure on the page; ``on_case(case)`` loads a case of
-    the open study into the live run."""
+    ``on_case(case)`` loads a case of the open study into the live run. A failure shows as
+    the panel's own error line, where the person who clicked looks (the live panel's is on
+    the other tab)."""
 
-    def __init__(self, folder: Path | None, controls: dict[str, Control],
-                 show_error: Callable, on_case: Callable):
+    def __init__(self, folder: Path | None, controls: dict[str, Control], on_case: Callable):
         self.folder = folder
         self.controls = controls
-        self.show_error = show_error
         self.on_case = on_case
         self.study = None
         self._syncing = False
@@ -44,6 +43,7 @@ class StudiesPanel:
         self.study_info = pn.pane.HTML(
             "" if self.folder else "Start the app with <code>pitsim app --folder DIR</code> "
             "to open the grid and Monte Carlo studies inside DIR.", sizing_mode="stretch_width")
+        self.error = pn.pane.HTML("", sizing_mode="stretch_width", styles={"color": "#b00"})
         if self.folder and not found:
             self.study_info.object = (f"No finished study (a folder with results.zarr) in "
                                       f"{html.escape(str(self.folder))}.")
@@ -58,10 +58,15 @@ class StudiesPanel:
                                                show_index=False, sizing_mode="stretch_width")
         self.case_table.on_click(self._case_clicked)
         self.layout = pn.Column(
-            pn.Row(self.study_select, self.study_open), self.study_info,
+            pn.Row(self.study_select, self.study_open), self.error, self.study_info,
             pn.Row(self.risk_x, self.risk_y), self.risk_pane, self.hist_pane,
             pn.pane.HTML("<b>Cases</b>: click a row to load it into the live run"),
             self.case_table, sizing_mode="stretch_width")
+
+    def show_error(self, message: str) -> None:
+        """Show ``message`` as the panel's error line ("" clears it)."""
+        self.error.object = "".join(f"<div data-testid='study-error'>error: "
+                                    f"{html.escape(line)}</div>" for line in message.splitlines())
 
     @guarded
     def _open_study(self, _event=None):
@@ -110,6 +115,7 @@ class StudiesPanel:
         self._syncing = False
         self._risk_map()
         self._histograms()
+        self.show_error("")
 
     @guarded
     def _risk_changed(self, _event):
@@ -120,38 +126,46 @@ class StudiesPanel:
         c = self.controls.get(key)
         return c.label if c else key
 
+    def _axis(self, key, cells):
+        """A key's cells on the risk map: (centres, width, tick labels or None); a choice's
+        names sit at 0, 1, 2, ..."""
+        if self.study.inputs[key].dtype.kind not in "fi":
+            return np.arange(len(cells), dtype=float), 1.0, {i: str(c) for i, c in
+                                                            enumerate(cells)}
+        if self.study.binned(key):
+            return 0.5 * (cells[1:] + cells[:-1]), cells[1] - cells[0], None
+        return cells, np.min(np.diff(cells)) if len(cells) > 1 else 1.0, None
+
+    @staticmethod
+    def _label_ticks(axis, centres, labels):
+        if labels:
+            axis.ticker = list(centres)
+            axis.major_label_overrides = labels
+
     def _risk_map(self):
         study = self.study
         kx, ky = self.risk_x.value, self.risk_y.value
         fig = figure(height=330, width=560, title="Risk map: share of cases that spin out",
                      x_axis_label=self._label(kx), y_axis_label=self._label(ky),
                      tools="hover,save", tooltips=[("P(spin-out)", "@p{0.00}")])
+        xv, yv, p = study.spin_out_probability(kx, ky)
+        x, w, x_labels = self._axis(kx, xv)
+        self._label_ticks(fig.xaxis, x, x_labels)
         if kx == ky:
             fig.y_range.start = 0
             fig.y_range.end = 1
             fig.yaxis.axis_label = "P(spin-out)"
-            xv, _, p = study.spin_out_probability(kx, kx)
-            p = np.diagonal(p) if study.kind == "grid" else np.nanmean(p, axis=1)
-            x = xv if study.kind == "grid" else 0.5 * (xv[1:] + xv[:-1])
-            fig.vbar(x=x, top=p, width=0.8 * (np.min(np.diff(x)) if len(x) > 1 else 1.0),
-                     color="#8c2d04")
+            fig.vbar(x=x, top=np.diagonal(p), width=0.8 * w, color="#8c2d04")
         else:
-            xv, yv, p = study.spin_out_probability(kx, ky)
-            if study.kind == "grid":
-                dx = np.min(np.diff(xv)) if len(xv) > 1 else 1.0
-                dy = np.min(np.diff(yv)) if len(yv) > 1 else 1.0
-                gx, gy = np.meshgrid(xv, yv, indexing="ij")
-                x, y, w, h = gx.ravel(), gy.ravel(), dx, dy
-            else:
-                cx, cy = 0.5 * (xv[1:] + xv[:-1]), 0.5 * (yv[1:] + yv[:-1])
-                gx, gy = np.meshgrid(cx, cy, indexing="ij")
-                x, y, w, h = gx.ravel(), gy.ravel(), xv[1] - xv[0], yv[1] - yv[0]
+            y, h, y_labels = self._axis(ky, yv)
+            self._label_ticks(fig.yaxis, y, y_labels)
+            gx, gy = np.meshgrid(x, y, indexing="ij")
             from bokeh.models import ColorBar, LinearColorMapper
             from bokeh.palettes import Magma256
 
             mapper = LinearColorMapper(palette=list(reversed(Magma256)), low=0, high=1,
                                        nan_color="#eeeeee")
-            source = ColumnDataSource({"x": x, "y": y, "p": p.ravel()})
+            source = ColumnDataSource({"x": gx.ravel(), "y": gy.ravel(), "p": p.ravel()})
             fig.rect("x", "y", width=w, height=h, source=source,
                      fill_color={"field": "p", "transform": mapper}, line_color="white")
             fig.add_layout(ColorBar(color_mapper=mapper, title="P(spin-out)"), "right")

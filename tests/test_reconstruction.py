@@ -713,3 +713,93 @@ def test_full_vehicles_that_separate_are_refused(tmp_path):
     assert result.exit_code == 2
     errors = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(errors) == 1 and "do not approach" in errors[0], result.stderr
+
+
+def _long_table(path, repeats: int) -> list[dict]:
+    """The shipped table repeated ``repeats`` times (case ids made unique) in ``path``;
+    returns the shipped rows."""
+    with case_table().open(newline="") as stream:
+        reader = csv.DictReader(stream)
+        columns, rows = reader.fieldnames, list(reader)
+    with path.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, columns)
+        writer.writeheader()
+        for i in range(repeats):
+            writer.writerows({**r, "case_id": f"{r['case_id']}#{i}"} for r in rows)
+    return rows
+
+
+def _pitsim(*args, **kwargs):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "pitsim", *map(str, args)],
+                          capture_output=True, text=True, timeout=600, **kwargs)
+
+
+def test_a_long_case_table_is_streamed_in_batches_with_the_numbers_of_a_short_one(tmp_path):
+    """A table longer than one batch (pitsim.cli.IMPACT_BATCH) is solved, written and let go
+    a batch at a time, with a progress bar on stderr: every case has, cell for cell, the
+    numbers of the same case in the short table, and --json prints the same rows."""
+    from pitsim.cli import IMPACT_BATCH
+
+    repeats = IMPACT_BATCH // 9 + 30  # 1.3 batches of the 9 shipped cases
+    long = tmp_path / "long.csv"
+    shipped = _long_table(long, repeats)
+    short = _pitsim("impact", case_table(), "--out", tmp_path / "short")
+    streamed = _pitsim("impact", long, "--out", tmp_path / "long")
+    assert short.returncode == streamed.returncode == 0, streamed.stderr
+    n = 9 * repeats
+    assert f"{n}/{n}" in streamed.stderr  # the progress bar's end
+    assert streamed.stdout == f"wrote {tmp_path / 'long'}/results.csv ({n} of {n} cases " \
+                              "computed)\n"
+    with (tmp_path / "short" / "results.csv").open() as stream:
+        expected = {r["case_id"]: r for r in csv.DictReader(stream)}
+    with (tmp_path / "long" / "results.csv").open() as stream:
+        got = list(csv.DictReader(stream))
+    assert [r["case_id"] for r in got] == [f"{r['case_id']}#{i}" for i in range(repeats)
+                                           for r in shipped]
+    for row in got:
+        case = expected[row["case_id"].split("#")[0]]
+        assert {**row, "case_id": case["case_id"]} == case  # the same text in every cell
+    assert not (tmp_path / "long" / "results.csv.partial").exists()
+    printed = _pitsim("impact", long, "--json", "--out", tmp_path / "json")
+    assert printed.returncode == 0
+    rows = json.loads(printed.stdout)
+    assert len(rows) == n and rows[-1]["case_id"] == got[-1]["case_id"]
+    assert rows[-1]["v1_dv_m_s"] == float(got[-1]["v1_dv_m_s"])
+
+
+def test_ctrl_c_in_a_long_case_table_keeps_every_batch_written(tmp_path):
+    """Ctrl-C while a long table is solved: results.csv holds every batch written before
+    it (nothing computed is lost, every row complete), one line says so, exit code 130."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from pitsim.cli import IMPACT_BATCH
+
+    long = tmp_path / "long.csv"
+    _long_table(long, 40 * IMPACT_BATCH // 9)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pitsim", "impact", str(long), "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    partial = out / "results.csv.partial"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if partial.is_file() and partial.read_text().count("\n") > 2 * IMPACT_BATCH:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    lines = stderr.strip().splitlines()
+    assert lines[-1].startswith(f"interrupted: {out}/results.csv holds the ")
+    with (out / "results.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert len(rows) >= 2 * IMPACT_BATCH
+    assert all(r["error"] == "" and r["v1_post_yaw_rate_deg_s"] != "" for r in rows)
+    assert f"holds the {len(rows)} cases computed of the first {len(rows)} " in lines[-1]
+    assert not partial.exists() and "Traceback" not in stderr

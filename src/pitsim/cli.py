@@ -11,6 +11,7 @@ import _thread
 import contextlib
 import logging
 import math
+import signal
 import sys
 import threading
 import time
@@ -433,13 +434,39 @@ def _impact_table_of(result: dict, title: str) -> Table:
     return table
 
 
-def _impact_table(path: Path, out: Path, as_json: bool) -> None:
-    """pitsim impact CASES.csv: every row, results.csv, errors by case and column."""
-    from pitsim.reconstruction import solve_case_table
-    from pitsim.tables import write_table
+IMPACT_BATCH = 1000  # rows of a case table solved, written and let go at a time
 
+
+@contextlib.contextmanager
+def _interrupt_held():
+    """A Ctrl-C in the block is held until its end, then raised (in the main thread with
+    Python's own handler; elsewhere nothing is held)."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    held = []
+    signal.signal(signal.SIGINT, lambda *_: held.append(True))
     try:
-        rows, errors = solve_case_table(path)
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if held:
+        raise KeyboardInterrupt
+
+
+def _impact_table(path: Path, out: Path, as_json: bool) -> None:
+    """pitsim impact CASES.csv: every row, results.csv, errors by case and column. A table
+    longer than IMPACT_BATCH rows is streamed (_impact_stream)."""
+    from pitsim.reconstruction import case_table_length, iter_solved_table, solve_case_table
+
+    total = case_table_length(path)
+    try:
+        if total > IMPACT_BATCH:
+            solved = iter_solved_table(path)
+            first = next(solved)  # the file's own problems are raised here
+        else:
+            rows, errors = solve_case_table(path)
     except ConfigError as exc:
         _fail(str(exc))
     from pitsim.storage import prepare_folder
@@ -448,6 +475,11 @@ def _impact_table(path: Path, out: Path, as_json: bool) -> None:
         prepare_folder(out)
     except ConfigError as exc:
         _fail(str(exc))
+    if total > IMPACT_BATCH:
+        _impact_stream(path, out, as_json, total, first, solved)
+        return
+    from pitsim.tables import write_table
+
     write_table(rows, out / "results.csv")
     if as_json:
         print(_json_text(rows, indent=2))
@@ -471,6 +503,79 @@ def _impact_table(path: Path, out: Path, as_json: bool) -> None:
         console.print(table)
         console.print(f"wrote {out}/results.csv ({len(rows) - _failed(rows)} of {len(rows)} "
                       f"cases computed)")
+    if errors:
+        _fail("\n".join(errors))
+
+
+def _impact_stream(path: Path, out: Path, as_json: bool, total: int, first, solved) -> None:
+    """A long case table, IMPACT_BATCH rows at a time: each batch solved is appended to
+    results.csv (growing in results.csv.partial, renamed at the end or on Ctrl-C), with a
+    progress bar on stderr and, with --json, its rows printed; memory holds one batch. No
+    table of the cases is printed (results.csv holds them)."""
+    import itertools
+
+    from pitsim.progress import CasesProgress
+    from pitsim.reconstruction import case_table_header, result_columns
+    from pitsim.tables import TableAppender, write_table
+
+    header = case_table_header(path)
+    results = out / "results.csv"
+    table, batch, errors = None, [], []
+    computed = 0
+    printed = False
+
+    def flush():
+        nonlocal batch, printed, computed
+        if table is not None and batch:
+            with _interrupt_held():  # a batch is written whole, or not at all
+                table.append(batch)
+                computed += sum(not row["error"] for row in batch)
+                if as_json:
+                    print((",\n" if printed else "[\n") + ",\n".join(
+                        "  " + _json_text(row, indent=2).replace("\n", "\n  ")
+                        for row in batch), end="", flush=True)
+                    printed = True
+                batch = []
+
+    try:
+        with CasesProgress(total, 0, stderr=True) as bar:
+            for row, lines in itertools.chain([first], solved):
+                batch.append(row)
+                errors += lines
+                bar.advance(1)
+                if table is None and not row["error"]:
+                    table = TableAppender(results, result_columns(header, row))
+                if len(batch) >= IMPACT_BATCH:
+                    flush()
+        flush()
+    except KeyboardInterrupt:
+        flush()
+        if table is not None:
+            table.close()
+        elif batch:  # no row computed yet: the errors so far
+            write_table(batch, results)
+        if as_json and printed:
+            print("\n]")
+        _interrupted(f"{results} holds the {computed} cases computed of the first "
+                     f"{table.rows if table else len(batch)} of {total} (the rest not run)")
+    except ConfigError as exc:  # the file cannot be read on (a broken line)
+        flush()
+        if table is not None:
+            table.close()
+        if as_json and printed:
+            print("\n]")
+        _fail(f"{exc}; {results} holds the cases before it")
+    if table is None:  # no row computed: the errors only, as a short table writes them
+        write_table(batch, results)
+        if as_json:
+            print(_json_text(batch, indent=2))
+    else:
+        table.close()
+        if as_json:
+            print("\n]")
+    if not as_json:
+        console.print(f"wrote {results} ({computed} of {total} cases computed)",
+                      soft_wrap=True, highlight=False)
     if errors:
         _fail("\n".join(errors))
 

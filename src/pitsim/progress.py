@@ -9,11 +9,14 @@ __all__ = ["CasesProgress"]
 
 class CasesProgress:
     """``with CasesProgress(total, done) as bar: bar.advance(n)``; silent when not enabled.
-    ``unit``: what is counted ("cases", or "frames" of an animation)."""
+    ``unit``: what is counted ("cases", or "frames" of an animation); ``stderr``: the bar on
+    stderr (when stdout carries the command's output, e.g. JSON)."""
 
-    def __init__(self, total: int, done: int = 0, enabled: bool = True, unit: str = "cases"):
+    def __init__(self, total: int, done: int = 0, enabled: bool = True, unit: str = "cases",
+                 stderr: bool = False):
         self.total = total
         self.unit = unit
+        self.stderr = stderr
         self.done = min(total, done)
         self.start_done = self.done
         self.enabled = enabled
@@ -21,6 +24,7 @@ class CasesProgress:
     def __enter__(self):
         self.t0 = time.perf_counter()
         if self.enabled:
+            from rich.console import Console
             from rich.progress import (
                 BarColumn,
                 MofNCompleteColumn,
@@ -30,7 +34,8 @@ class CasesProgress:
             )
 
             self.progress = Progress(TextColumn(self.unit), BarColumn(), MofNCompleteColumn(),
-                                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn())
+                                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn(),
+                                     **({"console": Console(stderr=True)} if self.stderr else {}))
             self.progress.__enter__()
             self.task = self.progress.add_task(self.unit, total=self.total,
                                                completed=self.done, rate="")

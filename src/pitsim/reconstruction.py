@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,17 +58,23 @@ __all__ = [
     "TableCase",
     "car_outputs",
     "case_from_row",
+    "case_table_header",
+    "case_table_length",
     "clock_position",
     "contact_outputs",
     "energy_shares",
+    "iter_case_table",
+    "iter_solved_table",
     "pair_outputs",
     "principal_direction_of_force",
     "read_case_table",
     "reference_comparison",
+    "result_columns",
     "result_row",
     "rotate",
     "solve_case_table",
     "solve_impact_case",
+    "solve_table_case",
 ]
 
 RATIO_KINDS = {"tangential_ratio": core.RATIO_COULOMB, "impulse_ratio": core.RATIO_SIGNED,
@@ -473,6 +480,13 @@ def read_case_table(path) -> list[TableCase]:
     test, source and reference_* columns are optional). Raises ConfigError when the file
     itself is unusable; a bad row is returned with its errors, one line per problem naming
     the case and the column."""
+    return list(iter_case_table(path))
+
+
+def iter_case_table(path) -> Iterator[TableCase]:
+    """The rows of a case table as ``read_case_table`` gives them, one at a time, read as
+    they are needed: a table of any length takes the memory of one row (and of the case
+    ids seen). The file's own problems are raised before the first row."""
     path = Path(path)
     if not is_existing_file(path):
         raise ConfigError(f"{path}: {not_a_file_reason(path)}")
@@ -480,9 +494,37 @@ def read_case_table(path) -> list[TableCase]:
         with path.open(newline="", encoding="utf-8-sig") as stream:
             reader = csv.DictReader(stream)
             columns = reader.fieldnames or []
-            rows = list(reader)
+            _check_columns(path, columns)
+            seen: set[str] = set()
+            number = 1
+            for number, row in enumerate(reader, start=2):
+                yield _table_case(path, columns, number, row, seen)
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ConfigError(f"{path}: cannot be read as a CSV file ({exc})") from None
+    if number == 1:
+        raise ConfigError(f"{path}: no cases (only a header)")
+
+
+def case_table_header(path) -> list[str]:
+    """The columns of a case table's header ([] where it cannot be read)."""
+    try:
+        with Path(path).open(newline="", encoding="utf-8-sig") as stream:
+            return next(csv.reader(stream), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return []
+
+
+def case_table_length(path) -> int:
+    """The number of rows of a case table after its header (0 where it cannot be read):
+    one quick pass over the file, for a progress bar."""
+    try:
+        with Path(path).open(newline="", encoding="utf-8-sig") as stream:
+            return max(0, sum(1 for _ in csv.reader(stream)) - 1)
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return 0
+
+
+def _check_columns(path: Path, columns: list[str]) -> None:
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     unknown = [c for c in columns if c not in KNOWN_COLUMNS]
     if missing or unknown:
@@ -490,28 +532,25 @@ def read_case_table(path) -> list[TableCase]:
             ([f"unknown column(s) {', '.join(unknown)}"] if unknown else [])
         raise ConfigError(f"{path}: {'; '.join(problems)} (the columns of "
                           f"pitsim/validation/impact_tests.csv: docs/validation.md)")
-    if not rows:
-        raise ConfigError(f"{path}: no cases (only a header)")
-    out = []
-    seen: set[str] = set()
-    for number, row in enumerate(rows, start=2):
-        case_id = (row.get("case_id") or "").strip() or f"line {number}"
-        where = f"{path}: case {case_id}"
-        if case_id in seen:
-            out.append(TableCase(case_id, row, None, (f"{where}: column case_id: used twice",)))
-            continue
-        seen.add(case_id)
-        fields = len(columns) + len(row.get(None, ())) - sum(v is None for v in row.values())
-        if fields != len(columns):  # csv.DictReader keeps extra fields under None
-            out.append(TableCase(case_id, row, None, (
-                f"{where}: line {number} has {fields} fields, the header {len(columns)}: a "
-                "comma too many or too few",)))
-            continue
-        try:
-            out.append(TableCase(case_id, row, case_from_row(row, where), ()))
-        except ConfigError as exc:
-            out.append(TableCase(case_id, row, None, tuple(str(exc).splitlines())))
-    return out
+
+
+def _table_case(path: Path, columns: list[str], number: int, row: dict,
+                seen: set[str]) -> TableCase:
+    """Line ``number`` of a case table, validated (``seen``: the case ids before it)."""
+    case_id = (row.get("case_id") or "").strip() or f"line {number}"
+    where = f"{path}: case {case_id}"
+    if case_id in seen:
+        return TableCase(case_id, row, None, (f"{where}: column case_id: used twice",))
+    seen.add(case_id)
+    fields = len(columns) + len(row.get(None, ())) - sum(v is None for v in row.values())
+    if fields != len(columns):  # csv.DictReader keeps extra fields under None
+        return TableCase(case_id, row, None, (
+            f"{where}: line {number} has {fields} fields, the header {len(columns)}: a "
+            "comma too many or too few",))
+    try:
+        return TableCase(case_id, row, case_from_row(row, where), ())
+    except ConfigError as exc:
+        return TableCase(case_id, row, None, tuple(str(exc).splitlines()))
 
 
 def case_from_row(row: dict, where: str) -> ImpactCase:
@@ -620,20 +659,38 @@ def solve_case_table(path) -> tuple[list[dict], list[str]]:
     """Every row of a case table through ``solve_impact_case``: (results.csv rows, error
     lines). A bad row gets its error in the ``error`` column and the others are computed."""
     rows, errors = [], []
-    for item in read_case_table(path):
-        meta = {"case_id": item.case_id,
-                **{k: item.row.get(k, "") for k in ("test", "reference_kind", "reference_signed")}}
-        lines = list(item.errors)
-        if item.case is not None:
-            try:
-                computed = result_row(solve_impact_case(item.case))
-            except ConfigError as exc:
-                lines = [f"{path}: case {item.case_id}: {line}"
-                         for line in str(exc).splitlines()]
-            else:
-                rows.append(finite({**meta, "error": "", **computed,
-                                    **reference_comparison(item.row, computed)}))
-                continue
+    for row, lines in iter_solved_table(path):
+        rows.append(row)
         errors += lines
-        rows.append({**meta, "error": " ".join(line.split(": ", 2)[-1] for line in lines)})
     return rows, errors
+
+
+def iter_solved_table(path) -> Iterator[tuple[dict, list[str]]]:
+    """(results.csv row, error lines) of each row of a case table, one at a time as
+    ``solve_case_table`` gives them all."""
+    for item in iter_case_table(path):
+        yield solve_table_case(path, item)
+
+
+def solve_table_case(path, item: TableCase) -> tuple[dict, list[str]]:
+    """One row of a case table solved: (its results.csv row, its error lines)."""
+    meta = {"case_id": item.case_id,
+            **{k: item.row.get(k, "") for k in ("test", "reference_kind", "reference_signed")}}
+    lines = list(item.errors)
+    if item.case is not None:
+        try:
+            computed = result_row(solve_impact_case(item.case))
+        except ConfigError as exc:
+            lines = [f"{path}: case {item.case_id}: {line}" for line in str(exc).splitlines()]
+        else:
+            return finite({**meta, "error": "", **computed,
+                           **reference_comparison(item.row, computed)}), []
+    return {**meta, "error": " ".join(line.split(": ", 2)[-1] for line in lines)}, lines
+
+
+def result_columns(header: list[str], solved: dict) -> list[str]:
+    """Every column of results.csv for a case table with the columns ``header``, in the
+    order of a row that has them all; ``solved``: a row computed from it."""
+    references = reference_comparison(
+        {c: "1" for c in header if c in REFERENCE_COLUMNS}, solved)
+    return [*(k for k in solved if k not in references), *references]

@@ -8,7 +8,9 @@ Conventions, the same for every table:
   without result) is an empty CSV field (null in Parquet);
 - floats with all their digits (they read back to the same number);
 - written to a temporary file in the same folder and renamed into place, so that a reader
-  never sees half a table and an interrupted write leaves the old file.
+  never sees half a table and an interrupted write leaves the old file; a table too long to
+  hold (`TableAppender`) grows in ``NAME.partial``, batch by batch, and is renamed when it
+  ends, also by an interrupt.
 
 Parquet needs pyarrow (``pip install "pitsim[parquet]"``).
 """
@@ -37,8 +39,8 @@ if typing.TYPE_CHECKING:  # pragma: no cover
 
 FORMATS = ("csv", "parquet")
 
-__all__ = ["FORMATS", "finite", "json_text", "save_figure_atomic", "table_frame", "write_atomic",
-           "write_json", "write_table"]
+__all__ = ["FORMATS", "TableAppender", "finite", "json_text", "save_figure_atomic", "table_frame",
+           "write_atomic", "write_json", "write_table"]
 
 
 def write_atomic(path: Path, writer: Callable[[Path], object]) -> None:
@@ -68,6 +70,11 @@ def save_figure_atomic(fig, path: Path, **options) -> Path:
 
 def finite(value):
     """The same structure with every non-finite float replaced by None (JSON has no inf)."""
+    kind = type(value)
+    if kind is str or kind is int or kind is bool or value is None:  # most leaves, at once
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else None
     if isinstance(value, dict):
         return {k: finite(v) for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):
@@ -165,3 +172,43 @@ def _csv_frame(frame: pd.DataFrame) -> pd.DataFrame:
                                                 na_action="ignore")
             frame[name] = text.astype(object).where(column.notna(), "")
     return frame
+
+
+class TableAppender:
+    """A CSV table written as its rows come, for a table too long to hold in memory.
+
+    The header (``columns``) and each batch of rows (``append``) go to ``PATH.partial`` and
+    are flushed at once, so a crash keeps every batch appended; ``close()`` renames it to
+    ``PATH`` (call it also after an interrupt: the rows so far are the table). Values are
+    written as ``write_table`` writes them, except that a column of whole numbers stays
+    whole in a batch with gaps (pandas would write 3.0 there and 3 in the next batch)."""
+
+    def __init__(self, path: str | Path, columns: list[str]):
+        import pandas as pd
+
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.partial = self.path.with_name(f"{self.path.name}.partial")
+        self.rows = 0
+        self._stream = self.partial.open("w", newline="")
+        pd.DataFrame(columns=self.columns).to_csv(self._stream, index=False)
+        self._stream.flush()
+
+    def append(self, rows: list[dict]) -> None:
+        """Write these rows (flat dicts; a column a row lacks is empty)."""
+        import pandas as pd
+
+        frame = pd.DataFrame(rows, columns=self.columns)
+        for name in self.columns:
+            values = [row[name] for row in rows if row.get(name) is not None]
+            if values and all(type(v) is int for v in values):
+                frame[name] = frame[name].astype("Int64")
+        _csv_frame(frame).to_csv(self._stream, header=False, index=False)
+        self._stream.flush()
+        self.rows += len(rows)
+
+    def close(self) -> Path:
+        """End the table: PATH holds every row appended."""
+        self._stream.close()
+        os.replace(self.partial, self.path)
+        return self.path

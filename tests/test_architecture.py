@@ -77,6 +77,10 @@ NOT_OUTPUT_FILES = {
     ("app/page.py", "write_text"),
     # a Zarr store is a folder (write_atomic is for files): written beside, then renamed
     ("studies/grid.py", "to_zarr"),
+    # a table too long to hold (tables.TableAppender): it grows batch by batch beside its
+    # name, in NAME.partial, renamed into place when it ends
+    ("tables.py", "open"),
+    ("tables.py", "to_csv"),
 }
 
 

@@ -182,8 +182,8 @@ def _core_cache_index() -> Path | None:
 
 def _compile_record(index: Path) -> Path:
     """The file beside numba's cache of the core that says how long the last compile here
-    took; it outlives the cache of older sources (pitsim.core._jit)."""
-    from pitsim.core._jit import COMPILE_RECORD
+    took; it outlives the cache of older sources (pitsim.core.cache)."""
+    from pitsim.core.cache import COMPILE_RECORD
 
     return COMPILE_RECORD or index.parent / "pitsim-compile-time.txt"
 

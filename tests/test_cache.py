@@ -1,4 +1,4 @@
-"""numba's on-disk cache of the core (pitsim.core._jit): an edit of any core source is compiled
+"""numba's on-disk cache of the core (pitsim.core.cache): an edit of any core source is compiled
 again, also in the functions of other files that call it."""
 
 import os
@@ -13,7 +13,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 # a caller in core/vehicle.py whose callee, the slip angle, lives in core/tires.py
 CALL = """
-from pitsim.core import _jit
+from pitsim.core import cache
 from pitsim.core.tires import SLIP_BOUNDED
 from pitsim.core.types import VehicleParams
 from pitsim.core.vehicle import linear_axle_forces
@@ -21,7 +21,7 @@ from pitsim.core.vehicle import linear_axle_forces
 params = VehicleParams(*[1.0] * len(VehicleParams._fields))
 front, _ = linear_axle_forces(20.0, 0.5, 0.1, 0.02, params, SLIP_BOUNDED)
 print(repr(front), linear_axle_forces.stats.cache_hits[linear_axle_forces.signatures[0]],
-      getattr(_jit, "CACHE_FOLDER", None))
+      getattr(cache, "CACHE_FOLDER", None))
 """
 CALLEE_LINE = "    return -atan2(v_wheel, abs(u_wheel))\n"  # the slip angle with steering
 
@@ -70,9 +70,9 @@ def test_the_command_line_finds_the_cold_cache_in_the_cores_cache_folder():
     """pitsim run says that the core compiles when numba's index of the compiled run is not
     in the cache folder of the present sources; it records the compile time beside it."""
     from pitsim import cli
-    from pitsim.core import _jit
+    from pitsim.core import cache
 
     index = cli._core_cache_index()
-    assert _jit.CACHE_FOLDER in index.parents
-    assert cli._compile_record(index) == _jit.COMPILE_RECORD
-    assert _jit.COMPILE_RECORD.parent == _jit.CACHE_FOLDER.parent
+    assert cache.CACHE_FOLDER in index.parents
+    assert cli._compile_record(index) == cache.COMPILE_RECORD
+    assert cache.COMPILE_RECORD.parent == cache.CACHE_FOLDER.parent

@@ -537,6 +537,22 @@ def _impact_stream(path: Path, out: Path, as_json: bool, total: int, first, solv
                     printed = True
                 batch = []
 
+    def end(interrupted: bool, failure: Exception | None = None):
+        """Keep what is solved (results.csv), close --json's array and stop: Ctrl-C, or a
+        file that cannot be read on (a broken line)."""
+        flush()
+        if table is not None:
+            table.close()
+        elif batch:  # no row computed yet: the errors so far
+            write_table(batch, results)
+        if as_json and printed:
+            print("\n]")
+        written = table.rows if table else len(batch)
+        if interrupted:
+            _interrupted(f"{results} holds the {computed} cases computed of the first "
+                         f"{written} of {total} (the rest not run)")
+        _fail(f"{failure}; {results} holds the {written} cases before it")
+
     try:
         with CasesProgress(total, 0, stderr=True) as bar:
             for row, lines in itertools.chain([first], solved):
@@ -548,23 +564,12 @@ def _impact_stream(path: Path, out: Path, as_json: bool, total: int, first, solv
                 if len(batch) >= IMPACT_BATCH:
                     flush()
         flush()
+    except Exception as exc:  # noqa: BLE001 - an interrupt a library wrapped, or the file
+        if not isinstance(exc, ConfigError) and not _caused_by_interrupt(exc):
+            raise
+        end(interrupted=_caused_by_interrupt(exc), failure=exc)
     except KeyboardInterrupt:
-        flush()
-        if table is not None:
-            table.close()
-        elif batch:  # no row computed yet: the errors so far
-            write_table(batch, results)
-        if as_json and printed:
-            print("\n]")
-        _interrupted(f"{results} holds the {computed} cases computed of the first "
-                     f"{table.rows if table else len(batch)} of {total} (the rest not run)")
-    except ConfigError as exc:  # the file cannot be read on (a broken line)
-        flush()
-        if table is not None:
-            table.close()
-        if as_json and printed:
-            print("\n]")
-        _fail(f"{exc}; {results} holds the cases before it")
+        end(interrupted=True)
     if table is None:  # no row computed: the errors only, as a short table writes them
         write_table(batch, results)
         if as_json:

@@ -11,12 +11,16 @@ import numpy as np
 import pytest
 
 from pitsim.config.crash import CrashCase
-from pitsim.core.measures import INVALID_IMPACT_ENERGY
+from pitsim.core.measures import INVALID_IMPACT_ENERGY, METRIC_NAMES
 from pitsim.core.run import CONTACT_FIELDS
 from pitsim.core.run.crash import rule_restitution
 from pitsim.crash import (
     IMPACT_RULE,
+    case_columns,
+    case_rule,
+    crash_case_from_row,
     crash_inputs,
+    crash_outputs,
     read_crash_table,
     simulate_crash,
     simulate_crash_batch,
@@ -127,10 +131,23 @@ def test_the_batch_path_gives_the_single_crashes_bit_for_bit(oblique):
     cases = [CrashCase.model_validate(OBLIQUE), CrashCase.model_validate(mirrored(OBLIQUE))]
     status, metrics, impacts = simulate_crash_batch(cases)
     assert list(status) == [0, 0]
-    single = Metrics.from_summary([metrics[name][0] for name in metrics])
+    single = Metrics.from_summary([metrics[name][0] for name in METRIC_NAMES])
     assert single == oblique.metrics
     assert impacts["restitution"][0] == oblique.restitution
     assert impacts["impulse_x"][0] == oblique.contacts[0, C["impulse_x"]]
+    out = crash_outputs(oblique)  # Delta V and the heading change to rest, as results.csv's
+    for car in ("v1", "v2"):
+        assert metrics[f"{car}_dv_m_s"][0] == out[f"{car}_dv_m_s"] > 0
+        assert math.degrees(metrics[f"{car}_heading_change_rad"][0]) == out[f"{car}_dyaw_deg"]
+
+
+def test_a_given_restitution_replaces_the_rules(oblique):
+    given = CrashCase.model_validate({**OBLIQUE, "restitution": 0.25})
+    assert case_rule(given).restitution_slow == case_rule(given).restitution_fast == 0.25
+    assert case_rule(CrashCase.model_validate(OBLIQUE)) == IMPACT_RULE
+    assert simulate_crash(given).restitution == 0.25 != oblique.restitution
+    assert crash_case_from_row({k: str(v) for k, v in case_columns(given).items()},
+                               "here") == given  # a case's columns load back to the case
 
 
 def test_the_staged_tests_run():

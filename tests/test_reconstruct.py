@@ -238,3 +238,113 @@ def test_rest_poses_are_evidence_and_their_predictions_are_the_runs_metrics():
             m = simulate(evidence.scenario(point)).metrics
             for name in evidence.names:
                 assert row[METRIC_NAMES.index(name)] == getattr(m, name)
+
+
+# --- the crash forward model (pitsim crash): RICSAC 1 --------------------------------------
+
+RICSAC = ROOT / "examples" / "reconstruct_ricsac1.toml"
+RICSAC_TRUTH = {"v1_speed_m_s": 8.8514, "v2_speed_m_s": 8.8514}  # the test's, m/s
+RICSAC_SIGMAS = {"v1_rest_x_m": 0.3, "v1_rest_y_m": 0.3, "v2_rest_x_m": 0.3,
+                 "v2_rest_y_m": 0.3, "v1_heading_change_rad": 0.09,
+                 "v2_heading_change_rad": 0.09, "v1_dv_m_s": 0.5, "v2_dv_m_s": 0.5}
+
+
+def crash_evidence_toml(path: Path, unknowns: dict, evidence: dict, sampler: dict | None = None,
+                        known: dict | None = None) -> Path:
+    known = {"case_table": "staged_tests.csv", "case_id": "ricsac_1", "v1_wheels": "locked",
+             "v2_wheels": "locked", **(known or {})}
+    evidence_toml(path, unknowns, evidence, sampler, known)
+    path.write_text('model = "crash"\n' + path.read_text())
+    return path
+
+
+def test_the_crash_forward_runs_are_those_of_pitsim_crash(tmp_path):
+    """Same case, same metrics: the forward model's runs against pitsim crash's own
+    results.csv for the same cases (each written as the case file pitsim crash takes)."""
+    import csv
+
+    from pitsim.crash import case_columns
+    from pitsim.studies.reconstruct.forward import CrashForward
+
+    evidence = load_evidence(RICSAC)
+    forward = CrashForward(evidence)
+    theta = np.vstack([[8.8514, 8.8514, 0.87, 0.1], evidence.prior_draws(2, 7)])
+    status, metrics = forward(theta)
+    assert list(status) == [0, 0, 0]
+    names = evidence.metric_names
+    for i, point in enumerate(theta):
+        case = evidence.scenario(point)
+        lines = [f"{k} = {json.dumps(v)}" for k, v in case_columns(case).items()]
+        (tmp_path / f"case{i}.toml").write_text("\n".join(lines) + "\n")
+        proc = subprocess.run([sys.executable, "-m", "pitsim", "crash", tmp_path / f"case{i}.toml",
+                               "--out", tmp_path / f"out{i}", "--quiet"],
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        with open(tmp_path / f"out{i}" / "results.csv") as stream:
+            row = next(csv.DictReader(stream))
+        for car in ("v1", "v2"):
+            for name in ("rest_x_m", "rest_y_m", "dv_m_s", "rest_time_s"):
+                assert metrics[i, names.index(f"{car}_{name}")] == float(row[f"{car}_{name}"])
+            assert math.degrees(metrics[i, names.index(f"{car}_heading_change_rad")]) == \
+                pytest.approx(float(row[f"{car}_dyaw_deg"]), rel=1e-12)
+        assert metrics[i, names.index("validity")] == float(row["validity"])
+    # the unknowns reach the runs: a faster car 1 carries both cars further
+    assert metrics[0, names.index("v1_dv_m_s")] != metrics[1, names.index("v1_dv_m_s")]
+
+
+@pytest.mark.parametrize("unknowns, evidence, known, message", [
+    ({"v1_sped_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] v1_sped_m_s: not a numeric crash-case key"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"target_rest_x_m": (5.0, 0.5)}, {},
+     "[evidence] target_rest_x_m: not a metric pitsim reports (the metrics of a crash:"),
+    ({"v1_speed_m_s": "uniform(-3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] v1_speed_m_s = 'uniform(-3,15)': the prior reaches outside the key's range"),
+    ({"restitution": "uniform(0,1.5)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] restitution = 'uniform(0,1.5)': the prior reaches outside the key's range"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, -0.5)}, {},
+     "[evidence] v1_dv_m_s: sigma = -0.5: must be > 0"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {"case_id": "ricsac_9"},
+     "[scenario] case_id = 'ricsac_9': not a case of staged_tests.csv"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {"v1_wheels": "flat"},
+     "[scenario] with the unknowns at their priors' medians (v1_speed_m_s = 9.339, SI): "
+     "column v1_wheels = 'flat': must be 'rolling', 'braked' or 'locked'"),
+], ids=["unknown-key", "not-a-crash-metric", "prior-outside-range", "restitution-range",
+        "sigma-negative", "unknown-case", "bad-known-column"])
+def test_bad_crash_evidence_files_give_one_clean_line_and_exit_2(tmp_path, unknowns, evidence,
+                                                                 known, message):
+    path = crash_evidence_toml(tmp_path / "bad.toml", unknowns, evidence, known=known)
+    with pytest.raises(ConfigError) as caught:
+        load_evidence(path)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "pitsim", "reconstruct", path, "--out", out],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_a_crash_reconstruction_from_its_own_prediction_finds_the_impact_speeds(tmp_path):
+    """RICSAC 1's evidence items, made by the model at the test's speeds (synthetic, no
+    noise): both speeds' ci90 hold the truth and are far narrower than the prior."""
+    from pitsim.studies.reconstruct.forward import CrashForward
+
+    known = {"road_friction": 0.87, "restitution": 0.1}
+    unknowns = {"v1_speed_m_s": "uniform(3,15)", "v2_speed_m_s": "uniform(3,15)"}
+    probe = crash_evidence_toml(tmp_path / "probe.toml", unknowns,
+                                {"v1_dv_m_s": (5.0, 0.5)}, known=known)
+    evidence = load_evidence(probe)
+    status, metrics = CrashForward(evidence)(np.array([list(RICSAC_TRUTH.values())]))
+    assert status[0] == 0
+    made = {name: (float(metrics[0, evidence.metric_names.index(name)]), sigma)
+            for name, sigma in RICSAC_SIGMAS.items()}
+    path = crash_evidence_toml(tmp_path / "e.toml", unknowns, made,
+                               {"walkers": 8, "block": 50, "max_runs": 2400, "seed": 2}, known)
+    result = reconstruct(path, tmp_path / "out", include_invalid=True)  # RICSAC: all invalid
+    for key, truth in RICSAC_TRUTH.items():
+        u = result.summary["unknowns"][key]
+        assert u["ci90"][0] <= truth <= u["ci90"][1], (key, u["ci90"])
+        assert u["ci90"][1] - u["ci90"][0] < 0.3 * 12 * 0.9  # the prior's ci90: 10.8 m/s
+        assert u["listed_unit"] == "m/s"
+    assert (tmp_path / "out" / "best_fit" / "case.toml").is_file()

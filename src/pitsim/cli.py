@@ -850,14 +850,14 @@ def reconstruct(
 
 def _print_reconstruction(summary: dict, out: Path) -> None:
     """The unknowns' intervals (in each key's listed unit) and the evidence against the fit."""
-    from pitsim.config import Scenario, unit_of
+    from pitsim.config import Unit
     from pitsim.units import from_si
 
     table = Table(title="posterior of the unknowns", show_header=True)
     for column in ("unknown", "median", "90 % interval", "50 % interval", "unit", "R-hat"):
         table.add_column(column, justify="left" if column in ("unknown", "unit") else "right")
     for key, u in summary["unknowns"].items():
-        unit = unit_of(Scenario.model_fields[key])
+        unit = Unit(u["listed_unit"], u["unit"])
         shown = unit.input if unit.input != "dimensionless" else ""
 
         def listed(value: float, unit=unit) -> str:
@@ -880,7 +880,7 @@ def _print_reconstruction(summary: dict, out: Path) -> None:
                   f"of {c['walkers']} walkers, largest R-hat {c['rhat_max']:.3f}, smallest "
                   f"ESS {c['ess_min']:.0f}, {c['wall_s']:.1f} s", highlight=False)
     console.print(f"wrote {out}/reconstruction.json, corner.png, best_fit.png, "
-                  "best_fit/scenario.toml, samples.zarr", highlight=False)
+                  f"{summary['best_fit']['scenario_toml']}, samples.zarr", highlight=False)
 
 
 @app.command()

@@ -25,9 +25,15 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
-from pitsim.config import ConfigError, Vehicle, format_validation_error, load_vehicle
+from pitsim.config import ConfigError, Unit, Vehicle, format_validation_error, load_vehicle
 from pitsim.config.crash import CRASH_CARS, CrashCar, CrashCase
-from pitsim.core.crash_batch import IMPACT_USED, pack_crash, run_crash_batch
+from pitsim.core.crash_batch import (
+    CRASH_MOTION,
+    IMPACT_USED,
+    first_episode_delta_v,
+    pack_crash,
+    run_crash_batch,
+)
 from pitsim.core.impact import LINEAR_INCREMENT
 from pitsim.core.measures import METRIC_NAMES, load_transfer_series
 from pitsim.core.run import CONTACT_FIELDS, STATUS_OK
@@ -41,19 +47,26 @@ __all__ = [
     "BASE_VEHICLE",
     "CASE_KEYS",
     "CRASH_COLUMNS",
+    "CRASH_METRICS",
     "IMPACT_RULE",
     "LOCKED_DEMAND",
     "META_COLUMNS",
     "REFERENCE_COLUMNS",
     "ROLLING_RESISTANCE",
     "CrashResult",
+    "case_columns",
+    "case_rule",
+    "case_with",
     "crash_case_from_row",
     "crash_inputs",
+    "crash_key_field",
     "crash_outputs",
+    "crash_unknown_unit",
     "crash_vehicle",
     "load_crash_case",
     "read_crash_table",
     "reference_comparison",
+    "run_crash_rows",
     "simulate_crash",
     "simulate_crash_batch",
 ]
@@ -77,7 +90,8 @@ SLIDING_SPEED = 0.05  # [m/s]
 COARSE_STEPS = 4
 IMPULSIVE_RECONTACT = 0.01  # [s] a successive contact's duration when the rule's Delta t is 0
 
-CASE_KEYS = ("case_id", "road_friction", "window_start_s", "window_end_s", "duration_s")
+CASE_KEYS = ("case_id", "road_friction", "window_start_s", "window_end_s", "duration_s",
+             "restitution")
 META_COLUMNS = ("test", "source", "reading")
 # the measured values a case may give (pitsim/validation/README.md); each has a prediction
 REFERENCE_COLUMNS = ("ref_v2_speed_m_s", "ref_v2_yaw_rate_deg_s", "ref_v2_yaw_deg",
@@ -138,10 +152,23 @@ def _brake_demand(car: CrashCar, road_friction: float) -> float:
     return ROLLING_RESISTANCE * GRAVITY
 
 
-def crash_inputs(case: CrashCase, rule: ImpactRule = IMPACT_RULE):
+def case_rule(case: CrashCase, rule: ImpactRule = IMPACT_RULE) -> ImpactRule:
+    """The impact rule of a case: ``rule``, with a constant e where the case gives its
+    restitution."""
+    if case.restitution is None:
+        return rule
+    return rule._replace(restitution_slow=case.restitution,
+                         restitution_fast=case.restitution)
+
+
+def crash_inputs(case: CrashCase, rule: ImpactRule = IMPACT_RULE,
+                 vehicles: tuple[Vehicle, Vehicle] | None = None):
     """The core's inputs of a case: (CrashParams, ImpactRule, car 1's and car 2's
-    VehicleParams, ModelOptions)."""
-    vehicles = [crash_vehicle(getattr(case, p), p) for p in CRASH_CARS]
+    VehicleParams, ModelOptions). ``vehicles``: both cars' crash_vehicle when already made
+    (a reconstruction that varies no car body makes them once)."""
+    rule = case_rule(case, rule)
+    if vehicles is None:
+        vehicles = tuple(crash_vehicle(getattr(case, p), p) for p in CRASH_CARS)
     state = {}
     for role, prefix in (("target", "v1"), ("pursuer", "v2")):
         car = getattr(case, prefix)
@@ -203,12 +230,6 @@ def simulate_crash(case: CrashCase, rule: ImpactRule = IMPACT_RULE) -> CrashResu
                        coefficients.restitution, coefficients.tangential_ratio, critical, shift)
 
 
-def _ground_velocity(states: np.ndarray, k: int) -> np.ndarray:
-    heading, vx, vy = states[k, 2], states[k, 3], states[k, 4]
-    c, s = math.cos(heading), math.sin(heading)
-    return np.array([c * vx - s * vy, s * vx + c * vy])
-
-
 def crash_outputs(result: CrashResult) -> dict:
     """The predictions of a crash, named as the references without ``ref_`` (SI, angles in
     degrees), and what the impact rule chose.
@@ -221,12 +242,6 @@ def crash_outputs(result: CrashResult) -> dict:
     the heading change from first contact to then (not wrapped)."""
     m = result.metrics
     time = result.time
-    episode = CONTACT_FIELDS.index("episode")
-    start = CONTACT_FIELDS.index("time")
-    length = CONTACT_FIELDS.index("duration")
-    first = result.contacts[result.contacts[:, episode] == 0.0]
-    end = float(np.max(first[:, start] + first[:, length]))
-    k_end = min(int(np.searchsorted(time, end - 1e-9)), len(time) - 1)
     case = result.case
     out: dict = {"restitution": result.restitution, "tangential_ratio": result.tangential_ratio,
                  "critical_ratio": result.critical_ratio,
@@ -247,10 +262,10 @@ def crash_outputs(result: CrashResult) -> dict:
                 f"{prefix}_dx_m": float(np.mean(states[inside, 0] - states[0, 0])),
                 f"{prefix}_dy_m": float(np.mean(states[inside, 1] - states[0, 1])),
             })
-        dv = _ground_velocity(states, k_end) - _ground_velocity(states, 0)
         heading = getattr(m, f"{role}_rest_heading_rad")
         out.update({
-            f"{prefix}_dv_m_s": float(np.hypot(*dv)),
+            f"{prefix}_dv_m_s": float(first_episode_delta_v(
+                time, states, result.contacts, len(time), len(result.contacts))),
             f"{prefix}_rest_x_m": getattr(m, f"{role}_rest_x_m"),
             f"{prefix}_rest_y_m": getattr(m, f"{role}_rest_y_m"),
             f"{prefix}_dyaw_deg": math.degrees(heading - states[0, 2]),
@@ -280,26 +295,91 @@ def reference_comparison(row: dict, computed: dict) -> dict:
 
 # --- many crashes on the compiled batch path ------------------------------------------------
 
-def simulate_crash_batch(cases, rule: ImpactRule = IMPACT_RULE):
+def simulate_crash_batch(cases, rule: ImpactRule = IMPACT_RULE,
+                         vehicles: tuple[Vehicle, Vehicle] | None = None):
     """Run many cases in parallel (the compiled batch path, no time series): the forward
-    model of a reconstruction.
+    model of a reconstruction. ``vehicles``: both cars' crash_vehicle, when every case has
+    the same two car bodies (crash_inputs).
 
     Returns
     -------
     status : numpy.ndarray
         (n,) the core's status (0: OK).
     metrics : dict of numpy.ndarray
-        Every metric (METRIC_NAMES: rest poses, ...) of each case, NaN where it failed.
+        Every metric (METRIC_NAMES: rest poses, ...) and each car's motion (CRASH_MOTION:
+        Delta V over the first contact episode, heading change to rest) of each case, NaN
+        where it failed.
     impacts : dict of numpy.ndarray
         The first contact's row of the contact table (CONTACT_FIELDS) and what the rule
         chose (restitution, tangential_ratio, critical_ratio, contact_shift_s).
     """
-    rows = np.stack([pack_crash(*crash_inputs(case, rule)) for case in cases])
-    status, summaries, contacts, used = run_crash_batch(rows)
+    return run_crash_rows(np.stack([pack_crash(*crash_inputs(case, rule, vehicles))
+                                    for case in cases]))
+
+
+def run_crash_rows(rows: np.ndarray):
+    """simulate_crash_batch of packed rows (pitsim.core.crash_batch.pack_crash)."""
+    status, summaries, contacts, used, motion = run_crash_batch(rows)
     metrics = {name: summaries[:, j] for j, name in enumerate(METRIC_NAMES)}
+    metrics.update({name: motion[:, j] for j, name in enumerate(CRASH_MOTION)})
     impacts = {name: contacts[:, j] for j, name in enumerate(CONTACT_FIELDS)}
     impacts.update({name: used[:, j] for j, name in enumerate(IMPACT_USED)})
     return status, metrics, impacts
+
+
+# The metrics of a crash that a reconstruction takes as evidence (SI, v1: car 1, v2: car 2),
+# each the batch's metric it is (simulate_crash_batch); pitsim crash's results.csv gives the
+# same under the name without the unit's SI form (v1_dyaw_deg is v1_heading_change_rad in deg)
+CRASH_METRICS = {
+    **{f"{prefix}_{name}": f"{role}_{source}"
+       for prefix, role in (("v1", "target"), ("v2", "pursuer"))
+       for name, source in (("rest_x_m", "rest_x_m"), ("rest_y_m", "rest_y_m"),
+                            ("rest_heading_rad", "rest_heading_rad"),
+                            ("at_rest", "at_rest"), ("rest_time_s", "rest_time_s"))},
+    **{name: name for name in CRASH_MOTION},
+    "n_impulses": "n_impulses", "max_overlap_m": "max_overlap_m",
+    "last_contact_end_s": "last_contact_end_s", "validity": "validity",
+}
+
+
+def crash_unknown_unit(key: str):
+    """The Unit (listed, SI) of a numeric crash-case key (a case-table column: road_friction,
+    restitution, v1_speed_m_s, v2_heading_deg, ...), None for any other key. Headings and yaw
+    rates are listed in degrees, everything else in SI, as the column's name says."""
+    if key in ("road_friction", "restitution"):
+        return Unit("dimensionless", "dimensionless")
+    if key in ("window_start_s", "window_end_s", "duration_s"):
+        return Unit("s", "s")
+    prefix, _, field = key.partition("_")
+    if prefix not in CRASH_CARS or field not in CrashCar.model_fields \
+            or field in ("name", "wheels"):
+        return None
+    for suffix, unit in (("_deg_s", Unit("deg/s", "rad/s")), ("_deg", Unit("deg", "rad")),
+                         ("_kg_m2", Unit("kg*m^2", "kg*m^2")), ("_kg", Unit("kg", "kg")),
+                         ("_m_s2", Unit("m/s^2", "m/s^2")), ("_m_s", Unit("m/s", "m/s")),
+                         ("_m", Unit("m", "m"))):
+        if field.endswith(suffix):
+            return unit
+    return None
+
+
+def crash_key_field(key: str):
+    """The pydantic field of a numeric crash-case key (its range is the field's)."""
+    if key in CrashCase.model_fields:
+        return CrashCase.model_fields[key]
+    return CrashCar.model_fields[key.partition("_")[2]]
+
+
+def case_with(case: CrashCase, values: dict) -> CrashCase:
+    """The case with some of its keys (case-table columns, in their listed units) replaced,
+    unvalidated: a reconstruction's forward runs (the priors keep each key in its range)."""
+    update: dict = {key: float(v) for key, v in values.items() if key in CrashCase.model_fields}
+    for prefix in CRASH_CARS:
+        car = {key.partition("_")[2]: float(v) for key, v in values.items()
+               if key.startswith(f"{prefix}_")}
+        if car:
+            update[prefix] = getattr(case, prefix).model_copy(update=car)
+    return case.model_copy(update=update)
 
 
 # --- case tables and files -------------------------------------------------------------------
@@ -346,6 +426,18 @@ def crash_case_from_row(row: dict, where: str) -> CrashCase:
     except ValidationError as exc:
         names = {key: f"column {key}" for key in CASE_KEYS}
         raise ConfigError(format_validation_error(exc, CrashCase, where, data, names)) from None
+
+
+def case_columns(case: CrashCase) -> dict:
+    """A case as a case table's columns (absent values left out), crash_case_from_row's
+    inverse: a TOML file of them is a case pitsim crash runs."""
+    out = {key: getattr(case, key) for key in CASE_KEYS if getattr(case, key) is not None}
+    for prefix in CRASH_CARS:
+        out.update({f"{prefix}_{key}": value
+                    for key, value in getattr(case, prefix).model_dump().items()
+                    if value is not None and value != ""
+                    and f"{prefix}_{key}" in CRASH_COLUMNS})
+    return out
 
 
 def load_crash_case(path) -> tuple[CrashCase, dict]:

@@ -69,6 +69,9 @@ class CrashCase(ConfigModel):
     window_end_s: float | None = Field(None, ge=0, le=60, description="end of that window")
     duration_s: float = Field(30.0, gt=0, le=600, description=(
         "the run's cap after first contact (it ends earlier once both cars are at rest)"))
+    restitution: float | None = Field(None, ge=0, le=1, description=(
+        "restitution e of every contact the collision model solves; absent: the impact "
+        "rule's e (pitsim.crash.IMPACT_RULE)"))
     v1: CrashCar
     v2: CrashCar
 

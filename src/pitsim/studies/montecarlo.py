@@ -63,9 +63,7 @@ class Sample:
         """``KEY=DIST(...)``; ``where`` starts each error line (the option, or a file's table)."""
         key, _, spec = text.partition("=")
         key = key.strip()
-        if key not in Scenario.model_fields or unit_of(Scenario.model_fields[key]) is None:
-            raise ConfigError(f"{where} {key}: not a numeric scenario key "
-                              "(pitsim run --help lists the keys)")
+        cls.check_key(key, where)
         match = _DISTRIBUTION.match(spec)
         if not match or match.group(1) not in _PARAMETERS:
             raise ConfigError(f"{where} {text!r}: expected KEY=uniform(a,b), normal(mean,sd), "
@@ -94,6 +92,13 @@ class Sample:
             raise ConfigError(f"{where} {text!r}: the range is too wide for a float")
         return cls(key, name, parameters)
 
+    @classmethod
+    def check_key(cls, key: str, where: str) -> None:
+        """Raise ConfigError unless ``key`` is a numeric scenario key."""
+        if key not in Scenario.model_fields or unit_of(Scenario.model_fields[key]) is None:
+            raise ConfigError(f"{where} {key}: not a numeric scenario key "
+                              "(pitsim run --help lists the keys)")
+
     def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """n values in the key's input unit."""
         p = self.parameters
@@ -107,6 +112,10 @@ class Sample:
 
     def unit(self):
         return unit_of(Scenario.model_fields[self.key])
+
+    def allowed(self, si_values: np.ndarray) -> np.ndarray:
+        """Which SI values the key accepts (its validated range)."""
+        return allowed_values(self.key, si_values)
 
     def log_density(self, x: np.ndarray) -> np.ndarray:
         """The log of the density at x (in the key's unit) up to a constant, -inf where the
@@ -157,7 +166,7 @@ def draw_samples(samples: list[Sample], n: int, seed: int) -> dict[str, np.ndarr
         factor = to_si(1.0, unit.input, unit.si)
         values = sample.draw(rng, n) * factor
         for _ in range(1000):
-            bad = ~allowed_values(sample.key, values)
+            bad = ~sample.allowed(values)
             if not bad.any():
                 break
             values[bad] = sample.draw(rng, int(bad.sum())) * factor

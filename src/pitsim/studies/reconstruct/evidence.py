@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import annotated_types
 import numpy as np
 
 from pitsim.config import (
@@ -37,14 +39,59 @@ from pitsim.config import (
     shown_name,
 )
 from pitsim.core.measures import METRIC_NAMES
-from pitsim.studies.montecarlo import Sample, allowed_values, draw_samples
+from pitsim.crash import (
+    CRASH_METRICS,
+    crash_case_from_row,
+    crash_key_field,
+    crash_unknown_unit,
+    read_crash_table,
+)
+from pitsim.studies.montecarlo import Sample, draw_samples
 from pitsim.studies.store import input_files, model_fingerprint
-from pitsim.units import to_si
+from pitsim.units import from_si, to_si
 
-__all__ = ["MOVES", "PRIOR_DRAWS", "EvidenceFile", "Prior", "SamplerSettings",
-           "load_evidence"]
+__all__ = ["MODELS", "MOVES", "PRIOR_DRAWS", "WRAPPED", "CrashSample", "EvidenceFile",
+           "Prior", "SamplerSettings", "load_evidence"]
 
 TABLES = ("scenario", "unknowns", "evidence", "sampler")
+MODELS = ("pit", "crash")  # the forward models: the PIT maneuver, or pitsim crash
+CRASH_TABLE_KEYS = ("case_table", "case_id")  # [scenario] of a crash: the case to start from
+SHIPPED_TABLES = Path(str(resources.files("pitsim") / "validation"))  # staged_tests.csv, ...
+# evidence compared on the circle: a rest heading is a pose's angle, known only modulo 2 pi;
+# a heading change (and every other metric) is compared as it is (a spin may exceed 2 pi)
+WRAPPED = ("target_rest_heading_rad", "pursuer_rest_heading_rad", "v1_rest_heading_rad",
+           "v2_rest_heading_rad")
+
+
+@dataclass(frozen=True)
+class CrashSample(Sample):
+    """A sampled crash-case key (a case-table column: road_friction, v1_speed_m_s, ...) with
+    the Monte Carlo's distributions, in the column's listed unit."""
+
+    @classmethod
+    def check_key(cls, key: str, where: str) -> None:
+        if crash_unknown_unit(key) is None:
+            raise ConfigError(f"{where} {key}: not a numeric crash-case key (the case "
+                              "table's numeric columns: road_friction, restitution, "
+                              "v1_speed_m_s, v2_heading_deg, ...; docs/validation.md)")
+
+    def unit(self):
+        return crash_unknown_unit(self.key)
+
+    def allowed(self, si_values: np.ndarray) -> np.ndarray:
+        unit = self.unit()
+        listed = np.asarray(si_values, dtype=float) / to_si(1.0, unit.input, unit.si)
+        ok = np.isfinite(listed)
+        for item in crash_key_field(self.key).metadata:
+            if isinstance(item, annotated_types.Gt):
+                ok &= listed > item.gt
+            elif isinstance(item, annotated_types.Ge):
+                ok &= listed >= item.ge
+            elif isinstance(item, annotated_types.Lt):
+                ok &= listed < item.lt
+            elif isinstance(item, annotated_types.Le):
+                ok &= listed <= item.le
+        return ok
 MOVES = ("de", "stretch")  # differential evolution (+ snooker), or emcee's stretch move
 PRIOR_DRAWS = 20_000  # draws that stand for a prior (its sd and quantiles, in the report)
 
@@ -71,10 +118,15 @@ class Prior:
         unit = self.sample.unit()
         return to_si(1.0, unit.input, unit.si)
 
+    @property
+    def listed_unit(self) -> str:
+        """The key's listed unit (the prior's)."""
+        return self.sample.unit().input
+
     def log_density(self, si: np.ndarray) -> np.ndarray:
         """log prior density of SI values up to a constant; -inf outside the key's range."""
         si = np.asarray(si, dtype=float)
-        inside = allowed_values(self.key, si)
+        inside = self.sample.allowed(si)
         return np.where(inside, self.sample.log_density(si / self.factor), -np.inf)
 
 
@@ -102,13 +154,30 @@ class EvidenceFile:
     values: np.ndarray  # [SI]
     sigmas: np.ndarray  # [SI]
     sampler: SamplerSettings
+    model: str = "pit"  # the forward model (MODELS)
+    case_row: dict | None = None  # crash: the case table's row of case_id, [scenario] put in
 
     @property
     def keys(self) -> list[str]:
         return [p.key for p in self.priors]
 
-    def scenario(self, si: np.ndarray | list[float]) -> Scenario:
-        """The validated scenario of the known keys and the unknowns at ``si``."""
+    @property
+    def metric_names(self) -> tuple[str, ...]:
+        """The metrics the forward model reports, in its order (evidence is any of them)."""
+        return METRIC_NAMES if self.model == "pit" else tuple(CRASH_METRICS)
+
+    @property
+    def wrapped(self) -> np.ndarray:
+        """Which evidence items are compared on the circle (WRAPPED: rest headings)."""
+        return np.array([name in WRAPPED for name in self.names])
+
+    def scenario(self, si: np.ndarray | list[float]):
+        """The validated scenario (a crash: the CrashCase) of the known keys and the unknowns
+        at ``si``."""
+        if self.model == "crash":
+            listed = {p.key: from_si(float(v), p.sample.unit().input, p.sample.unit().si)
+                      for p, v in zip(self.priors, si, strict=True)}
+            return crash_case_from_row({**self.case_row, **listed}, shown_name(self.path))
         values = {key: InSI(float(v)) for key, v in zip(self.keys, si, strict=True)}
         return load_scenario(None, {**self.known, **values})
 
@@ -130,8 +199,17 @@ class EvidenceFile:
                                                 strict=True)},
                 "sampler": {"seed": self.sampler.seed, "walkers": self.sampler.walkers,
                             "moves": self.sampler.moves, "block": self.sampler.block},
-                "files": input_files(self.scenario(self.medians())),
-                "model": model_fingerprint()}
+                "files": self._files(),
+                "model": model_fingerprint(),
+                **({"forward": self.model} if self.model != "pit" else {})}
+
+    def _files(self) -> dict[str, str]:
+        if self.model == "crash":
+            import hashlib
+
+            table = Path(self.known["case_table"])
+            return {"case_table": hashlib.sha256(table.read_bytes()).hexdigest()}
+        return input_files(self.scenario(self.medians()))
 
     def medians(self) -> np.ndarray:
         """The priors' medians (SI): where the known scenario is checked and packed."""
@@ -145,6 +223,10 @@ def load_evidence(path: str | Path, seed: int | None = None, max_runs: int | Non
     path = Path(path)
     data = read_toml(path)
     where = shown_name(path)
+    model = data.pop("model", "pit")
+    if model not in MODELS:
+        raise ConfigError(f"{where}: model = {model!r}: must be one of "
+                          f"{', '.join(repr(m) for m in MODELS)}")
     for table in data:
         if table not in TABLES:
             raise ConfigError(f"{where}: unknown table [{table}]: the tables are "
@@ -152,16 +234,50 @@ def load_evidence(path: str | Path, seed: int | None = None, max_runs: int | Non
     for table in TABLES:
         if not isinstance(data.get(table, {}), dict):
             raise ConfigError(f"{where}: {table} must be a table [{table}]")
-    known = resolve_file_keys(Scenario, dict(data.get("scenario", {})), path.parent)
-    priors = _priors(data.get("unknowns", {}), known, where)
-    names, values, sigmas = _evidence(data.get("evidence", {}), where)
+    case_row = None
+    if model == "crash":
+        known, case_row = _crash_case(dict(data.get("scenario", {})), path, where)
+        metrics = tuple(CRASH_METRICS)
+    else:
+        known = resolve_file_keys(Scenario, dict(data.get("scenario", {})), path.parent)
+        metrics = METRIC_NAMES
+    priors = _priors(data.get("unknowns", {}), known, where, model)
+    names, values, sigmas = _evidence(data.get("evidence", {}), where, metrics)
     settings = _sampler(data.get("sampler", {}), where, seed, max_runs)
-    evidence = EvidenceFile(path, known, priors, names, values, sigmas, settings)
+    evidence = EvidenceFile(path, known, priors, names, values, sigmas, settings, model,
+                            case_row)
     _check_scenario(evidence, where)
     return evidence
 
 
-def _priors(table: dict, known: dict, where: str) -> tuple[Prior, ...]:
+def _crash_case(known: dict, path: Path, where: str) -> tuple[dict, dict]:
+    """[scenario] of a crash: case_table (a CSV as pitsim crash takes it, found from the
+    evidence file's folder, else among the tables shipped with pitsim), case_id, and any
+    other case-table column, which replaces the row's value. Returns (known, the row)."""
+    label = f"{where} [scenario]"
+    for key in CRASH_TABLE_KEYS:
+        if not isinstance(known.get(key), str) or not known[key]:
+            raise ConfigError(f"{label} {key}: missing; a crash reconstruction starts from a "
+                              "case of a case table: case_table = \"staged_tests.csv\", "
+                              "case_id = \"ricsac_1\"")
+    table = path.parent / known["case_table"]
+    if not table.is_file() and (SHIPPED_TABLES / known["case_table"]).is_file():
+        table = SHIPPED_TABLES / known["case_table"]
+    if not table.is_file():
+        raise ConfigError(f"{label} case_table = {known['case_table']!r}: no such file (from "
+                          f"the evidence file's folder, or one shipped with pitsim: "
+                          f"{', '.join(sorted(p.name for p in SHIPPED_TABLES.glob('*.csv')))})")
+    rows = {case_id: row for case_id, row, _, _ in read_crash_table(table)}
+    if known["case_id"] not in rows:
+        raise ConfigError(f"{label} case_id = {known['case_id']!r}: not a case of {table.name} "
+                          f"(its cases: {', '.join(rows)})")
+    row = {**rows[known["case_id"]],
+           **{k: str(v) if isinstance(v, int | float) and not isinstance(v, bool) else v
+              for k, v in known.items() if k not in CRASH_TABLE_KEYS}}
+    return {**known, "case_table": str(table.resolve())}, row
+
+
+def _priors(table: dict, known: dict, where: str, model: str = "pit") -> tuple[Prior, ...]:
     if not table:
         raise ConfigError(f"{where}: [unknowns] is empty: name at least one scenario key with "
                           "its prior, e.g. speed = \"uniform(13,27)\"")
@@ -174,12 +290,13 @@ def _priors(table: dict, known: dict, where: str) -> tuple[Prior, ...]:
         if key in known:
             raise ConfigError(f"{label} {key}: also given in [scenario]; a key is known or "
                               "unknown, not both")
-        sample = Sample.parse(f"{key}={text}", where=label)
+        kind = CrashSample if model == "crash" else Sample
+        sample = kind.parse(f"{key}={text}", where=label)
         prior = Prior(sample, text)
-        field = Scenario.model_fields[key]
+        field = crash_key_field(key) if model == "crash" else Scenario.model_fields[key]
         if sample.distribution in ("uniform", "triangular"):  # a bounded prior: inside
             ends = np.array([sample.parameters[0], sample.parameters[-1]]) * prior.factor
-            if not allowed_values(key, ends).all():
+            if not sample.allowed(ends).all():
                 raise ConfigError(f"{label} {key} = {text!r}: the prior reaches outside the "
                                   f"key's range ({bounds_text(field)})")
         try:  # an unbounded one is truncated to the range, as the Monte Carlo draws it
@@ -191,16 +308,18 @@ def _priors(table: dict, known: dict, where: str) -> tuple[Prior, ...]:
     return tuple(priors)
 
 
-def _evidence(table: dict, where: str) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+def _evidence(table: dict, where: str, metrics: tuple[str, ...] = METRIC_NAMES
+              ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
     if not table:
         raise ConfigError(f"{where}: [evidence] is empty: give at least one metric, e.g. "
                           "first_contact_time_s = { value = 2.55, sigma = 0.05 }")
     values, sigmas = [], []
     for name, item in table.items():
         label = f"{where} [evidence] {name}"
-        if name not in METRIC_NAMES:
-            raise ConfigError(f"{label}: not a metric pitsim reports (the metrics: "
-                              f"{', '.join(METRIC_NAMES)})")
+        if name not in metrics:
+            raise ConfigError(f"{label}: not a metric pitsim reports (the metrics"
+                              + (" of a crash" if metrics != METRIC_NAMES else "")
+                              + f": {', '.join(metrics)})")
         if not isinstance(item, dict) or set(item) != {"value", "sigma"}:
             raise ConfigError(f"{label}: expected {{ value = ..., sigma = ... }} in SI")
         value, sigma = item["value"], item["sigma"]
@@ -259,6 +378,6 @@ def _check_scenario(evidence: EvidenceFile, where: str) -> None:
         evidence.scenario(theta)
     except ConfigError as exc:
         medians = ", ".join(f"{k} = {v:.4g}" for k, v in zip(evidence.keys, theta, strict=True))
-        first = str(exc).splitlines()[0].removeprefix("--set: ")
+        first = str(exc).splitlines()[0].removeprefix("--set: ").removeprefix(f"{where}: ")
         raise ConfigError(f"{where} [scenario] with the unknowns at their priors' medians "
                           f"({medians}, SI): {first}") from None

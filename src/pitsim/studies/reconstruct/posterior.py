@@ -15,7 +15,6 @@ from collections import Counter
 
 import numpy as np
 
-from pitsim.core.measures import METRIC_NAMES
 from pitsim.results import status_text
 from pitsim.studies.reconstruct.evidence import EvidenceFile
 from pitsim.studies.reconstruct.forward import ForwardModel
@@ -23,7 +22,6 @@ from pitsim.studies.reconstruct.forward import ForwardModel
 __all__ = ["Posterior"]
 
 STATUS_OK = 0
-VALIDITY = METRIC_NAMES.index("validity")
 
 
 class Posterior:
@@ -36,7 +34,9 @@ class Posterior:
         self.evidence = evidence
         self.forward = forward
         self.include_invalid = include_invalid
-        self.columns = [METRIC_NAMES.index(n) for n in evidence.names]
+        self.columns = [evidence.metric_names.index(n) for n in evidence.names]
+        self.validity = evidence.metric_names.index("validity")
+        self.wrapped = evidence.wrapped
         self.without_result: Counter[str] = Counter()
         self.invalid = 0
         self.outside_prior = 0
@@ -49,7 +49,7 @@ class Posterior:
         failed = status != STATUS_OK
         self.without_result.update(status_text(int(s)) for s in status[failed])
         if not self.include_invalid:
-            invalid = ~failed & (metrics[:, VALIDITY] != 0)
+            invalid = ~failed & (metrics[:, self.validity] != 0)
             self.invalid += int(invalid.sum())
             failed |= invalid
         out[failed | ~np.isfinite(out)] = -np.inf

@@ -11,20 +11,24 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from pitsim.config import to_toml
+from pitsim.crash import case_columns, simulate_crash
 from pitsim.simulation import simulate
 from pitsim.studies.reconstruct.diagnostics import arviz, identification, modes
 from pitsim.studies.reconstruct.evidence import PRIOR_DRAWS, EvidenceFile
 from pitsim.studies.reconstruct.sampler import STORE, Chain
 from pitsim.tables import save_figure_atomic, write_atomic, write_json
 
-__all__ = ["BEST_FIT", "CORNER", "FIGURE", "REPORT", "summarize", "write_outputs"]
+__all__ = ["BEST_FIT", "BEST_FIT_CASE", "CORNER", "FIGURE", "REPORT", "summarize",
+           "write_outputs"]
 
 REPORT = "reconstruction.json"
 CORNER = "corner.png"
 FIGURE = "best_fit.png"
-BEST_FIT = "best_fit/scenario.toml"
+BEST_FIT = "best_fit/scenario.toml"  # pitsim run takes it
+BEST_FIT_CASE = "best_fit/case.toml"  # a crash's: pitsim crash takes it
 CI90 = (5.0, 95.0)
 CI50 = (25.0, 75.0)
 
@@ -47,7 +51,8 @@ def summarize(evidence: EvidenceFile, chain: Chain, include_invalid: bool) -> di
     for j, p in enumerate(evidence.priors):
         x = flat[:, j]
         unknowns[p.key] = {
-            "unit": p.unit, "prior": p.text, "median": float(np.median(x)),
+            "unit": p.unit, "listed_unit": p.listed_unit, "prior": p.text,
+            "median": float(np.median(x)),
             "ci90": _interval(x, CI90), "ci50": _interval(x, CI50), "mean": float(x.mean()),
             "sd": float(x.std()), "best_fit": float(best_theta[j]), **identified[p.key],
             **chain.diagnostics[p.key]}
@@ -111,11 +116,13 @@ def write_outputs(out: Path, evidence: EvidenceFile, chain: Chain, summary: dict
     """Write every output into ``out``; returns the summary with its best-fit scenario and
     the names of the files."""
     best = evidence.scenario(list(summary["best_fit"]["unknowns"].values()))
-    (out / BEST_FIT).parent.mkdir(exist_ok=True)
-    write_atomic(out / BEST_FIT, lambda tmp: tmp.write_text(to_toml(best)))
+    name = BEST_FIT_CASE if evidence.model == "crash" else BEST_FIT
+    text = tomli_w.dumps(case_columns(best)) if evidence.model == "crash" else to_toml(best)
+    (out / name).parent.mkdir(exist_ok=True)
+    write_atomic(out / name, lambda tmp: tmp.write_text(text))
     summary = {**summary,
                "best_fit": {**summary["best_fit"], "scenario": best.model_dump(mode="json"),
-                            "scenario_toml": BEST_FIT},
+                            "scenario_toml": name},
                "files": {"samples": STORE, "corner": CORNER, "best_fit": FIGURE}}
     _corner(out / CORNER, evidence, chain)
     _best_fit_figure(out / FIGURE, evidence, best, summary)
@@ -151,6 +158,30 @@ def _corner(path: Path, evidence: EvidenceFile, chain: Chain) -> None:
     plt.close(fig)
 
 
+def _paths(evidence: EvidenceFile, best) -> list[tuple]:
+    """Both cars of the best fit: (evidence prefix, X path, Y path, outline at the end,
+    colour); a crash's cars are v1 and v2 (car 1 drawn as the target)."""
+    from pitsim.core.contact import outline_corners
+    from pitsim.plots import PURSUER_COLOR, TARGET_COLOR, outline_at
+
+    if evidence.model == "crash":
+        result = simulate_crash(best)
+        out = []
+        for prefix, states, color in (("v1", result.car_1, TARGET_COLOR),
+                                      ("v2", result.car_2, PURSUER_COLOR)):
+            car = getattr(best, prefix)
+            end = states[-1]
+            out.append((prefix, states[:, 0], states[:, 1],
+                        outline_corners(end[0], end[1], end[2], car.cg_to_front_m,
+                                        car.cg_to_rear_m, 0.5 * car.width_m), color))
+        return out
+    result = simulate(best)
+    return [(car, track.X, track.Y, outline_at(track, vehicle, -1), color)
+            for car, track, vehicle, color in (
+                ("target", result.target, result.target_vehicle, TARGET_COLOR),
+                ("pursuer", result.pursuer, result.pursuer_vehicle, PURSUER_COLOR))]
+
+
 def _best_fit_figure(path: Path, evidence: EvidenceFile, best, summary: dict) -> None:
     """The best fit's top view (both cars' paths, their outlines at the end; rest poses given
     as evidence drawn with their sigma) beside each evidence item: given +- sigma, the
@@ -161,17 +192,13 @@ def _best_fit_figure(path: Path, evidence: EvidenceFile, best, summary: dict) ->
     import matplotlib.pyplot as plt
     from matplotlib.patches import Ellipse, Polygon
 
-    from pitsim.plots import PURSUER_COLOR, TARGET_COLOR, outline_at
+    from pitsim.plots import PURSUER_COLOR, TARGET_COLOR
 
-    result = simulate(best)
     fig, (top, items) = plt.subplots(1, 2, figsize=(15, 5.5), layout="constrained",
                                      gridspec_kw={"width_ratios": [1.6, 1]})
-    for car, track, vehicle, color in (
-            ("target", result.target, result.target_vehicle, TARGET_COLOR),
-            ("pursuer", result.pursuer, result.pursuer_vehicle, PURSUER_COLOR)):
-        top.plot(track.X, track.Y, color=color, lw=1.2, label=f"{car} CG path (best fit)")
-        top.add_patch(Polygon(outline_at(track, vehicle, -1), closed=True, fill=False,
-                              ec=color, lw=1.5))
+    for car, x_path, y_path, outline, color in _paths(evidence, best):
+        top.plot(x_path, y_path, color=color, lw=1.2, label=f"{car} CG path (best fit)")
+        top.add_patch(Polygon(outline, closed=True, fill=False, ec=color, lw=1.5))
         x, y = f"{car}_rest_x_m", f"{car}_rest_y_m"
         if x in evidence.names and y in evidence.names:
             ix, iy = evidence.names.index(x), evidence.names.index(y)

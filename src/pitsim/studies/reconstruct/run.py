@@ -13,7 +13,12 @@ from pitsim import storage
 from pitsim.config import ConfigError
 from pitsim.studies.cluster import check_cluster_options, dask_client
 from pitsim.studies.reconstruct.evidence import load_evidence
-from pitsim.studies.reconstruct.forward import DaskForward, ManeuverForward
+from pitsim.studies.reconstruct.forward import (
+    CrashForward,
+    DaskForward,
+    ManeuverForward,
+    forward_model,
+)
 from pitsim.studies.reconstruct.posterior import Posterior
 from pitsim.studies.reconstruct.report import REPORT, summarize, write_outputs
 from pitsim.studies.reconstruct.sampler import STORE, sample
@@ -57,7 +62,7 @@ def reconstruct(evidence_file: str | Path, out: str | Path, *, resume: bool = Fa
                           "it, --fresh starts afresh, or choose another --out")
     if resume and not (out / STORE).exists():
         raise ConfigError(f"--resume: {out} holds no reconstruction to continue")
-    forward = ManeuverForward(evidence)
+    forward = forward_model(evidence)
     with storage.study_lock(out):
         if fresh:
             (out / REPORT).unlink(missing_ok=True)
@@ -72,7 +77,7 @@ def reconstruct(evidence_file: str | Path, out: str | Path, *, resume: bool = Fa
 
 
 @contextlib.contextmanager
-def _forward_on(forward: ManeuverForward, workers: int | None, scheduler: str | None,
+def _forward_on(forward: ManeuverForward | CrashForward, workers: int | None, scheduler: str | None,
                 walkers: int):
     """The forward model in this process, or on a dask cluster."""
     if workers is None and scheduler is None:

@@ -348,3 +348,54 @@ def test_a_crash_reconstruction_from_its_own_prediction_finds_the_impact_speeds(
         assert u["ci90"][1] - u["ci90"][0] < 0.3 * 12 * 0.9  # the prior's ci90: 10.8 m/s
         assert u["listed_unit"] == "m/s"
     assert (tmp_path / "out" / "best_fit" / "case.toml").is_file()
+
+
+# --- heading residuals -------------------------------------------------------------------
+
+class _Fixed:
+    """A forward model that returns given metrics (the likelihood alone is under test)."""
+
+    def __init__(self, evidence, values: dict):
+        self.keys = evidence.keys
+        self.row = np.zeros(len(evidence.metric_names))
+        for name, value in values.items():
+            self.row[evidence.metric_names.index(name)] = value
+        self.runs, self.physics_s = 0, 0.0
+
+    def __call__(self, theta):
+        return np.zeros(len(theta), dtype=np.int64), np.tile(self.row, (len(theta), 1))
+
+
+@pytest.mark.parametrize("given, predicted, residual", [
+    (math.radians(179), math.radians(-179), math.radians(2)),  # across +-pi: 2 deg
+    (math.radians(-179), math.radians(179), math.radians(-2)),
+    (1.0, 1.0 + 4 * math.pi + 0.1, 0.1),  # two more turns: the same pose
+    (0.3, 0.2, -0.1),
+])
+def test_a_rest_heading_is_compared_on_the_circle(tmp_path, given, predicted, residual):
+    from pitsim.studies.reconstruct.posterior import Posterior
+
+    sigma = 0.05
+    path = evidence_toml(tmp_path / "e.toml", {"speed": "uniform(13,27)"},
+                         {"pursuer_rest_heading_rad": (given, sigma),
+                          "heading_change_rad": (given, sigma)})
+    evidence = load_evidence(path)
+    assert list(evidence.wrapped) == [True, False]
+    posterior = Posterior(evidence, _Fixed(evidence, {"pursuer_rest_heading_rad": predicted,
+                                                      "heading_change_rad": given}))
+    out = posterior(np.array([[20.0]]))
+    assert out[0, 0] == pytest.approx(-0.5 * (residual / sigma) ** 2, rel=1e-9)
+    assert out[0, 1] == pytest.approx(given + residual, abs=1e-12)  # reported on given's branch
+
+
+def test_a_heading_change_is_compared_as_it_is(tmp_path):
+    """A spin of one more turn is another outcome: 2 pi apart is 2 pi apart."""
+    from pitsim.studies.reconstruct.posterior import Posterior
+
+    path = evidence_toml(tmp_path / "e.toml", {"speed": "uniform(13,27)"},
+                         {"heading_change_rad": (-3.4, 0.1)})
+    evidence = load_evidence(path)
+    posterior = Posterior(evidence, _Fixed(evidence, {"heading_change_rad": -3.4 + 2 * math.pi}))
+    out = posterior(np.array([[20.0]]))
+    assert out[0, 0] == pytest.approx(-0.5 * (2 * math.pi / 0.1) ** 2)
+    assert out[0, 1] == pytest.approx(-3.4 + 2 * math.pi)

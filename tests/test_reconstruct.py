@@ -399,3 +399,18 @@ def test_a_heading_change_is_compared_as_it_is(tmp_path):
     out = posterior(np.array([[20.0]]))
     assert out[0, 0] == pytest.approx(-0.5 * (2 * math.pi / 0.1) ** 2)
     assert out[0, 1] == pytest.approx(-3.4 + 2 * math.pi)
+
+
+def test_the_facade_runs_the_command_s_reconstruction(tmp_path, capsys):
+    import pitsim
+
+    m = truth_metrics()
+    path = evidence_toml(tmp_path / "e.toml", {"lateral_clearance": "uniform(0.4,1.2)"},
+                         {"first_contact_time_s": (m.first_contact_time_s, 0.05)},
+                         {**SMALL, "max_runs": 600}, {**KNOWN, "steering_rate": 260})
+    made = pitsim.reconstruct(path, out=tmp_path / "a", progress=True)
+    assert made["unknowns"] == reconstruct(path, tmp_path / "b").summary["unknowns"]
+    assert made == json.loads((tmp_path / "a" / "reconstruction.json").read_text())
+    assert "R-hat" in capsys.readouterr().err
+    with pytest.raises(pitsim.ConfigError, match="holds a reconstruction"):
+        pitsim.reconstruct(path, out=tmp_path / "a")

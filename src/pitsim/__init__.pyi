@@ -5,6 +5,7 @@
 # checks that its __all__ is this one and that the objects are the same).
 from .api import grid as grid
 from .api import monte_carlo as monte_carlo
+from .api import reconstruct as reconstruct
 from .config import ConfigError as ConfigError
 from .config import Scenario as Scenario
 from .config import Vehicle as Vehicle
@@ -38,6 +39,7 @@ __all__ = [
     "load_vehicle",
     "monte_carlo",
     "open_study",
+    "reconstruct",
     "simulate",
     "simulate_batch",
 ]

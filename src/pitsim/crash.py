@@ -327,9 +327,9 @@ def run_crash_rows(rows: np.ndarray):
     return status, metrics, impacts
 
 
-# The metrics of a crash that a reconstruction takes as evidence (SI, v1: car 1, v2: car 2),
-# each the batch's metric it is (simulate_crash_batch); pitsim crash's results.csv gives the
-# same under the name without the unit's SI form (v1_dyaw_deg is v1_heading_change_rad in deg)
+# The metrics of a crash that a reconstruction takes as evidence (SI; v1: car 1, v2: car 2),
+# name -> the batch's metric it is (simulate_crash_batch); pitsim crash's results.csv gives
+# the same numbers (its v*_dyaw_deg is v*_heading_change_rad in degrees)
 CRASH_METRICS = {
     **{f"{prefix}_{name}": f"{role}_{source}"
        for prefix, role in (("v1", "target"), ("v2", "pursuer"))

@@ -42,7 +42,7 @@ from pitsim.units import to_si
 
 __all__ = ["STORE", "MonteCarloOutput", "Sample", "StoreArrays", "allowed_values", "counted_cases",
            "draw_samples", "montecarlo_study", "plot_montecarlo", "run_montecarlo",
-           "statistics", "wilson_interval", "write_case_timeseries"]
+           "statistics", "wilson_interval", "within_bounds", "write_case_timeseries"]
 
 STORE = "results.zarr"
 _DISTRIBUTION = re.compile(r"^\s*(\w+)\s*\(([^)]*)\)\s*$")
@@ -143,16 +143,22 @@ class Sample:
 
 def allowed_values(key: str, si_values: np.ndarray) -> np.ndarray:
     """Which SI values the scenario key accepts (its validated range)."""
-    ok = np.isfinite(si_values)
-    for item in Scenario.model_fields[key].metadata:
+    return within_bounds(Scenario.model_fields[key], si_values)
+
+
+def within_bounds(field, values: np.ndarray) -> np.ndarray:
+    """Which values (finite, in the unit the field's bounds are in) a pydantic field's
+    bounds (gt, ge, lt, le) accept."""
+    ok = np.isfinite(values)
+    for item in field.metadata:
         if isinstance(item, annotated_types.Gt):
-            ok &= si_values > item.gt
+            ok &= values > item.gt
         elif isinstance(item, annotated_types.Ge):
-            ok &= si_values >= item.ge
+            ok &= values >= item.ge
         elif isinstance(item, annotated_types.Lt):
-            ok &= si_values < item.lt
+            ok &= values < item.lt
         elif isinstance(item, annotated_types.Le):
-            ok &= si_values <= item.le
+            ok &= values <= item.le
     return ok
 
 

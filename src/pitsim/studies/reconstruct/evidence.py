@@ -11,6 +11,12 @@ what was found (with its error), validated once, before anything runs.
     first_contact_time_s = { value = 2.55, sigma = 0.05 }
     [sampler]             # optional: seed, walkers, max_runs, moves ("de" or "stretch")
 
+``model = "crash"`` (at the top) makes the forward model ``pitsim crash``'s: [scenario] then
+names a case of a case table (``case_table``, ``case_id``, any other column replacing the
+row's), the unknowns are numeric case-table columns (``v1_speed_m_s``, ``restitution``, ...,
+in the column's unit) and the evidence any of `pitsim.crash.CRASH_METRICS`. A rest heading
+is compared on the circle (WRAPPED; pitsim.studies.reconstruct.posterior).
+
 The priors are the Monte Carlo's distributions (`pitsim.studies.montecarlo.Sample`, one
 parser), truncated to each key's valid range as the Monte Carlo draws them; a uniform or
 triangular prior must lie inside the range. Every evidence name is a metric of
@@ -19,13 +25,13 @@ triangular prior must lie inside the range. Every evidence name is a metric of
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import annotated_types
 import numpy as np
 
 from pitsim.config import (
@@ -46,7 +52,7 @@ from pitsim.crash import (
     crash_unknown_unit,
     read_crash_table,
 )
-from pitsim.studies.montecarlo import Sample, draw_samples
+from pitsim.studies.montecarlo import Sample, draw_samples, within_bounds
 from pitsim.studies.store import input_files, model_fingerprint
 from pitsim.units import from_si, to_si
 
@@ -54,6 +60,8 @@ __all__ = ["MODELS", "MOVES", "PRIOR_DRAWS", "WRAPPED", "CrashSample", "Evidence
            "Prior", "SamplerSettings", "load_evidence"]
 
 TABLES = ("scenario", "unknowns", "evidence", "sampler")
+MOVES = ("de", "stretch")  # differential evolution (+ snooker), or emcee's stretch move
+PRIOR_DRAWS = 20_000  # draws that stand for a prior (its sd and quantiles, in the report)
 MODELS = ("pit", "crash")  # the forward models: the PIT maneuver, or pitsim crash
 CRASH_TABLE_KEYS = ("case_table", "case_id")  # [scenario] of a crash: the case to start from
 SHIPPED_TABLES = Path(str(resources.files("pitsim") / "validation"))  # staged_tests.csv, ...
@@ -81,19 +89,7 @@ class CrashSample(Sample):
     def allowed(self, si_values: np.ndarray) -> np.ndarray:
         unit = self.unit()
         listed = np.asarray(si_values, dtype=float) / to_si(1.0, unit.input, unit.si)
-        ok = np.isfinite(listed)
-        for item in crash_key_field(self.key).metadata:
-            if isinstance(item, annotated_types.Gt):
-                ok &= listed > item.gt
-            elif isinstance(item, annotated_types.Ge):
-                ok &= listed >= item.ge
-            elif isinstance(item, annotated_types.Lt):
-                ok &= listed < item.lt
-            elif isinstance(item, annotated_types.Le):
-                ok &= listed <= item.le
-        return ok
-MOVES = ("de", "stretch")  # differential evolution (+ snooker), or emcee's stretch move
-PRIOR_DRAWS = 20_000  # draws that stand for a prior (its sd and quantiles, in the report)
+        return within_bounds(crash_key_field(self.key), listed)  # bounds: the listed unit
 
 
 @dataclass(frozen=True)
@@ -205,8 +201,6 @@ class EvidenceFile:
 
     def _files(self) -> dict[str, str]:
         if self.model == "crash":
-            import hashlib
-
             table = Path(self.known["case_table"])
             return {"case_table": hashlib.sha256(table.read_bytes()).hexdigest()}
         return input_files(self.scenario(self.medians()))

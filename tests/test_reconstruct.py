@@ -238,3 +238,179 @@ def test_rest_poses_are_evidence_and_their_predictions_are_the_runs_metrics():
             m = simulate(evidence.scenario(point)).metrics
             for name in evidence.names:
                 assert row[METRIC_NAMES.index(name)] == getattr(m, name)
+
+
+# --- the crash forward model (pitsim crash): RICSAC 1 --------------------------------------
+
+RICSAC = ROOT / "examples" / "reconstruct_ricsac1.toml"
+RICSAC_TRUTH = {"v1_speed_m_s": 8.8514, "v2_speed_m_s": 8.8514}  # the test's, m/s
+RICSAC_SIGMAS = {"v1_rest_x_m": 0.3, "v1_rest_y_m": 0.3, "v2_rest_x_m": 0.3,
+                 "v2_rest_y_m": 0.3, "v1_heading_change_rad": 0.09,
+                 "v2_heading_change_rad": 0.09, "v1_dv_m_s": 0.5, "v2_dv_m_s": 0.5}
+
+
+def crash_evidence_toml(path: Path, unknowns: dict, evidence: dict, sampler: dict | None = None,
+                        known: dict | None = None) -> Path:
+    known = {"case_table": "staged_tests.csv", "case_id": "ricsac_1", "v1_wheels": "locked",
+             "v2_wheels": "locked", **(known or {})}
+    evidence_toml(path, unknowns, evidence, sampler, known)
+    path.write_text('model = "crash"\n' + path.read_text())
+    return path
+
+
+def test_the_crash_forward_runs_are_those_of_pitsim_crash(tmp_path):
+    """Same case, same metrics: the forward model's runs against pitsim crash's own
+    results.csv for the same cases (each written as the case file pitsim crash takes)."""
+    import csv
+
+    from pitsim.crash import case_columns
+    from pitsim.studies.reconstruct.forward import CrashForward
+
+    evidence = load_evidence(RICSAC)
+    forward = CrashForward(evidence)
+    theta = np.vstack([[8.8514, 8.8514, 0.87, 0.1], evidence.prior_draws(2, 7)])
+    status, metrics = forward(theta)
+    assert list(status) == [0, 0, 0]
+    names = evidence.metric_names
+    for i, point in enumerate(theta):
+        case = evidence.scenario(point)
+        lines = [f"{k} = {json.dumps(v)}" for k, v in case_columns(case).items()]
+        (tmp_path / f"case{i}.toml").write_text("\n".join(lines) + "\n")
+        proc = subprocess.run([sys.executable, "-m", "pitsim", "crash", tmp_path / f"case{i}.toml",
+                               "--out", tmp_path / f"out{i}", "--quiet"],
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        with open(tmp_path / f"out{i}" / "results.csv") as stream:
+            row = next(csv.DictReader(stream))
+        for car in ("v1", "v2"):
+            for name in ("rest_x_m", "rest_y_m", "dv_m_s", "rest_time_s"):
+                assert metrics[i, names.index(f"{car}_{name}")] == float(row[f"{car}_{name}"])
+            assert math.degrees(metrics[i, names.index(f"{car}_heading_change_rad")]) == \
+                pytest.approx(float(row[f"{car}_dyaw_deg"]), rel=1e-12)
+        assert metrics[i, names.index("validity")] == float(row["validity"])
+    # the unknowns reach the runs: a faster car 1 carries both cars further
+    assert metrics[0, names.index("v1_dv_m_s")] != metrics[1, names.index("v1_dv_m_s")]
+
+
+@pytest.mark.parametrize("unknowns, evidence, known, message", [
+    ({"v1_sped_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] v1_sped_m_s: not a numeric crash-case key"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"target_rest_x_m": (5.0, 0.5)}, {},
+     "[evidence] target_rest_x_m: not a metric pitsim reports (the metrics of a crash:"),
+    ({"v1_speed_m_s": "uniform(-3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] v1_speed_m_s = 'uniform(-3,15)': the prior reaches outside the key's range"),
+    ({"restitution": "uniform(0,1.5)"}, {"v1_dv_m_s": (5.0, 0.5)}, {},
+     "[unknowns] restitution = 'uniform(0,1.5)': the prior reaches outside the key's range"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, -0.5)}, {},
+     "[evidence] v1_dv_m_s: sigma = -0.5: must be > 0"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {"case_id": "ricsac_9"},
+     "[scenario] case_id = 'ricsac_9': not a case of staged_tests.csv"),
+    ({"v1_speed_m_s": "uniform(3,15)"}, {"v1_dv_m_s": (5.0, 0.5)}, {"v1_wheels": "flat"},
+     "[scenario] with the unknowns at their priors' medians (v1_speed_m_s = 9.339, SI): "
+     "column v1_wheels = 'flat': must be 'rolling', 'braked' or 'locked'"),
+], ids=["unknown-key", "not-a-crash-metric", "prior-outside-range", "restitution-range",
+        "sigma-negative", "unknown-case", "bad-known-column"])
+def test_bad_crash_evidence_files_give_one_clean_line_and_exit_2(tmp_path, unknowns, evidence,
+                                                                 known, message):
+    path = crash_evidence_toml(tmp_path / "bad.toml", unknowns, evidence, known=known)
+    with pytest.raises(ConfigError) as caught:
+        load_evidence(path)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "pitsim", "reconstruct", path, "--out", out],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_a_crash_reconstruction_from_its_own_prediction_finds_the_impact_speeds(tmp_path):
+    """RICSAC 1's evidence items, made by the model at the test's speeds (synthetic, no
+    noise): both speeds' ci90 hold the truth and are far narrower than the prior."""
+    from pitsim.studies.reconstruct.forward import CrashForward
+
+    known = {"road_friction": 0.87, "restitution": 0.1}
+    unknowns = {"v1_speed_m_s": "uniform(3,15)", "v2_speed_m_s": "uniform(3,15)"}
+    probe = crash_evidence_toml(tmp_path / "probe.toml", unknowns,
+                                {"v1_dv_m_s": (5.0, 0.5)}, known=known)
+    evidence = load_evidence(probe)
+    status, metrics = CrashForward(evidence)(np.array([list(RICSAC_TRUTH.values())]))
+    assert status[0] == 0
+    made = {name: (float(metrics[0, evidence.metric_names.index(name)]), sigma)
+            for name, sigma in RICSAC_SIGMAS.items()}
+    path = crash_evidence_toml(tmp_path / "e.toml", unknowns, made,
+                               {"walkers": 8, "block": 50, "max_runs": 2400, "seed": 2}, known)
+    result = reconstruct(path, tmp_path / "out", include_invalid=True)  # RICSAC: all invalid
+    for key, truth in RICSAC_TRUTH.items():
+        u = result.summary["unknowns"][key]
+        assert u["ci90"][0] <= truth <= u["ci90"][1], (key, u["ci90"])
+        assert u["ci90"][1] - u["ci90"][0] < 0.3 * 12 * 0.9  # the prior's ci90: 10.8 m/s
+        assert u["listed_unit"] == "m/s"
+    assert (tmp_path / "out" / "best_fit" / "case.toml").is_file()
+
+
+# --- heading residuals -------------------------------------------------------------------
+
+class _Fixed:
+    """A forward model that returns given metrics (the likelihood alone is under test)."""
+
+    def __init__(self, evidence, values: dict):
+        self.keys = evidence.keys
+        self.row = np.zeros(len(evidence.metric_names))
+        for name, value in values.items():
+            self.row[evidence.metric_names.index(name)] = value
+        self.runs, self.physics_s = 0, 0.0
+
+    def __call__(self, theta):
+        return np.zeros(len(theta), dtype=np.int64), np.tile(self.row, (len(theta), 1))
+
+
+@pytest.mark.parametrize("given, predicted, residual", [
+    (math.radians(179), math.radians(-179), math.radians(2)),  # across +-pi: 2 deg
+    (math.radians(-179), math.radians(179), math.radians(-2)),
+    (1.0, 1.0 + 4 * math.pi + 0.1, 0.1),  # two more turns: the same pose
+    (0.3, 0.2, -0.1),
+])
+def test_a_rest_heading_is_compared_on_the_circle(tmp_path, given, predicted, residual):
+    from pitsim.studies.reconstruct.posterior import Posterior
+
+    sigma = 0.05
+    path = evidence_toml(tmp_path / "e.toml", {"speed": "uniform(13,27)"},
+                         {"pursuer_rest_heading_rad": (given, sigma),
+                          "heading_change_rad": (given, sigma)})
+    evidence = load_evidence(path)
+    assert list(evidence.wrapped) == [True, False]
+    posterior = Posterior(evidence, _Fixed(evidence, {"pursuer_rest_heading_rad": predicted,
+                                                      "heading_change_rad": given}))
+    out = posterior(np.array([[20.0]]))
+    assert out[0, 0] == pytest.approx(-0.5 * (residual / sigma) ** 2, rel=1e-9)
+    assert out[0, 1] == pytest.approx(given + residual, abs=1e-12)  # reported on given's branch
+
+
+def test_a_heading_change_is_compared_as_it_is(tmp_path):
+    """A spin of one more turn is another outcome: 2 pi apart is 2 pi apart."""
+    from pitsim.studies.reconstruct.posterior import Posterior
+
+    path = evidence_toml(tmp_path / "e.toml", {"speed": "uniform(13,27)"},
+                         {"heading_change_rad": (-3.4, 0.1)})
+    evidence = load_evidence(path)
+    posterior = Posterior(evidence, _Fixed(evidence, {"heading_change_rad": -3.4 + 2 * math.pi}))
+    out = posterior(np.array([[20.0]]))
+    assert out[0, 0] == pytest.approx(-0.5 * (2 * math.pi / 0.1) ** 2)
+    assert out[0, 1] == pytest.approx(-3.4 + 2 * math.pi)
+
+
+def test_the_facade_runs_the_command_s_reconstruction(tmp_path, capsys):
+    import pitsim
+
+    m = truth_metrics()
+    path = evidence_toml(tmp_path / "e.toml", {"lateral_clearance": "uniform(0.4,1.2)"},
+                         {"first_contact_time_s": (m.first_contact_time_s, 0.05)},
+                         {**SMALL, "max_runs": 600}, {**KNOWN, "steering_rate": 260})
+    made = pitsim.reconstruct(path, out=tmp_path / "a", progress=True)
+    assert made["unknowns"] == reconstruct(path, tmp_path / "b").summary["unknowns"]
+    assert made == json.loads((tmp_path / "a" / "reconstruction.json").read_text())
+    assert "R-hat" in capsys.readouterr().err
+    with pytest.raises(pitsim.ConfigError, match="holds a reconstruction"):
+        pitsim.reconstruct(path, out=tmp_path / "a")

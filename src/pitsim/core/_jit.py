@@ -52,6 +52,8 @@ def jit(function):
     a call from compiled code is typed with the constants' plain types (int64, bool), so each
     function compiles once per kind of argument (docs/design.md, Numerics)."""
     dispatcher = core_njit()(function)
+    if not hasattr(dispatcher, "get_call_template"):  # numba's JIT disabled: plain Python
+        return dispatcher
     call_template = dispatcher.get_call_template
 
     def plain_call_template(args, kws):

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from pitsim.core import interpret  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.plots import CONTACT_COLOR, PURSUER_COLOR, TARGET_COLOR  # noqa: E402
 from pitsim.progress import CasesProgress  # noqa: E402
@@ -73,7 +74,7 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
         i = index[frame]
         for (track, vehicle, _), body, front, trail in zip(cars, bodies, fronts, trails,
                                                            strict=True):
-            corners = outline_corners(track.X[i], track.Y[i], track.heading[i],
+            corners = interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
                                       vehicle.a + vehicle.front_overhang,
                                       vehicle.b + vehicle.rear_overhang, vehicle.half_width)
             body.set_xy(corners)

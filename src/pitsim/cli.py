@@ -96,6 +96,12 @@ def _root(version: Annotated[bool, typer.Option(
         "--version", "-V", is_eager=True, callback=_print_version,
         help="print pitsim's version and exit")] = False) -> None:
     """Vehicle dynamics of the Precision Immobilization Technique (PIT)."""
+    from pitsim.core import interpret
+
+    try:
+        interpret.mode()
+    except ValueError as exc:
+        _fail(str(exc))
 
 
 BAD_INPUT = 2  # exit codes (docs/cli.md, "Exit codes")
@@ -190,11 +196,15 @@ def _compile_record(index: Path) -> Path:
 
 @contextlib.contextmanager
 def _compiling_the_core(quiet: bool):
-    """Around the first run of a cold numba cache: say that the core compiles, how long the
-    last compile on this machine took (recorded beside the cache), the seconds elapsed on a
-    terminal, and at the end how long it took. Nothing when the cache is warm or quiet."""
+    """Around a run that compiles the core (a cold numba cache, where the run is not
+    interpreted: pitsim.core.interpret): say that the core compiles, how long the last
+    compile on this machine took (recorded beside the cache), the seconds elapsed on a
+    terminal, and at the end how long it took. Nothing when nothing compiles, or quiet."""
+    from pitsim.core import interpret
+    from pitsim.core import run as core_run
+
     index = _core_cache_index()
-    if quiet or index is None or index.is_file():
+    if quiet or index is None or not interpret.will_compile(core_run.run_maneuver):
         yield
         return
     record = _compile_record(index)

@@ -27,6 +27,7 @@ from pydantic import ValidationError
 
 from pitsim.config import ConfigError, Unit, Vehicle, format_validation_error, load_vehicle
 from pitsim.config.crash import CRASH_CARS, CrashCar, CrashCase
+from pitsim.core import interpret
 from pitsim.core.crash_batch import (
     CRASH_MOTION,
     IMPACT_USED,
@@ -216,7 +217,8 @@ def simulate_crash(case: CrashCase, rule: ImpactRule = IMPACT_RULE) -> CrashResu
 
     Raises ConfigError for a bad case, CrashError when the physics gives no result."""
     crash, rule, params_1, params_2, options = crash_inputs(case, rule)
-    raw, coefficients, critical, shift = run_crash(crash, rule, params_1, params_2, options)
+    raw, coefficients, critical, shift = interpret.call(run_crash, crash, rule, params_1,
+                                                        params_2, options)
     if raw.status != STATUS_OK:
         reasons = {1: "the outlines never touch within 2 s of the given poses, or the cars "
                       "move apart at their contact",
@@ -224,7 +226,8 @@ def simulate_crash(case: CrashCase, rule: ImpactRule = IMPACT_RULE) -> CrashResu
                    4: f"more than {MAX_CONTACTS} contacts"}
         raise CrashError(f"case {case.case_id}: {reasons.get(raw.status, 'no result')}")
     n = raw.n_samples
-    metrics = metrics_of(raw, params_1, params_2, load_transfer_series(raw, params_1, options))
+    metrics = metrics_of(raw, params_1, params_2,
+                         interpret.call(load_transfer_series, raw, params_1, options))
     return CrashResult(case, raw.time[:n].copy(), raw.target[:n].copy(),
                        raw.pursuer[:n].copy(), raw.contacts[: raw.n_contacts].copy(), metrics,
                        coefficients.restitution, coefficients.tangential_ratio, critical, shift)
@@ -264,7 +267,7 @@ def crash_outputs(result: CrashResult) -> dict:
             })
         heading = getattr(m, f"{role}_rest_heading_rad")
         out.update({
-            f"{prefix}_dv_m_s": float(first_episode_delta_v(
+            f"{prefix}_dv_m_s": float(interpret.call(first_episode_delta_v,
                 time, states, result.contacts, len(time), len(result.contacts))),
             f"{prefix}_rest_x_m": getattr(m, f"{role}_rest_x_m"),
             f"{prefix}_rest_y_m": getattr(m, f"{role}_rest_y_m"),
@@ -529,7 +532,7 @@ def plot_crash_paths(results: list[tuple[CrashResult, dict]], out: Path, name: s
             ax.plot(states[:, 0], states[:, 1], color=color, lw=1.4,
                     label=f"{prefix} {car.name or ''} (predicted)".replace("  ", " "))
             for k, fill in ((0, False), (len(states) - 1, True)):
-                corners = outline_corners(states[k, 0], states[k, 1], states[k, 2],
+                corners = interpret.call(outline_corners, states[k, 0], states[k, 1], states[k, 2],
                                           car.cg_to_front_m, car.cg_to_rear_m,
                                           0.5 * car.width_m)
                 ax.add_patch(Polygon(corners, closed=True, fill=fill, alpha=0.35 if fill

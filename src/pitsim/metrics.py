@@ -11,6 +11,7 @@ from dataclasses import asdict, make_dataclass
 
 import numpy as np
 
+from pitsim.core import interpret
 from pitsim.core.measures import (
     METRIC_FIELDS,
     SPIN_OUT_HEADING,
@@ -27,12 +28,13 @@ __all__ = ["SPIN_OUT_HEADING", "Metrics", "index_j", "invalid_reasons", "metrics
 
 def yaw_weight(vx: np.ndarray, params: VehicleParams) -> np.ndarray:
     """W(vx) = b - a M vx^2 / (L C_r) [m], the steady-state vy / yaw rate (Eq. 16)."""
-    return np.asarray(steady_state_sideslip_weight(np.asarray(vx, dtype=float), params))
+    return np.asarray(interpret.call(steady_state_sideslip_weight,
+                                     np.asarray(vx, dtype=float), params))
 
 
 def index_j(vy: np.ndarray, yaw_rate: np.ndarray, weight: np.ndarray) -> np.ndarray:
     """J = |vy| + |W yaw_rate| [m/s]: skidding plus weighted spinning (Eq. 15)."""
-    return np.asarray(skid_spin_index(np.asarray(vy, dtype=float),
+    return np.asarray(interpret.call(skid_spin_index, np.asarray(vy, dtype=float),
                                       np.asarray(yaw_rate, dtype=float),
                                       np.asarray(weight, dtype=float)))
 
@@ -125,4 +127,5 @@ def metrics_of(raw, target_params: VehicleParams, pursuer_params: VehicleParams,
                load_transfer: np.ndarray) -> Metrics:
     """Metrics of a successful core run (pitsim.core.run.RunOutput); load_transfer: its
     target's LTR series (pitsim.core.measures.load_transfer_series)."""
-    return Metrics.from_summary(run_summary(raw, target_params, pursuer_params, load_transfer))
+    return Metrics.from_summary(interpret.call(run_summary, raw, target_params, pursuer_params,
+                                               load_transfer))

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from pitsim.core import interpret  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.tables import save_figure_atomic  # noqa: E402
 
@@ -46,7 +47,7 @@ CONTACT_COLOR = "#f39c12"
 
 def outline_at(track, vehicle, i) -> np.ndarray:
     """The 4 x 2 corners of a car's body outline [m, road frame] at sample ``i`` of its track."""
-    return outline_corners(track.X[i], track.Y[i], track.heading[i],
+    return interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
                            vehicle.a + vehicle.front_overhang, vehicle.b + vehicle.rear_overhang,
                            vehicle.half_width)
 

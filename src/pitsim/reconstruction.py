@@ -36,6 +36,7 @@ from pitsim.config import (
     not_a_file_reason,
 )
 from pitsim.core import impact as core
+from pitsim.core import interpret
 from pitsim.core.tires import SLIP_BOUNDED, SLIP_PAPER
 from pitsim.core.types import ContactGeometry, ImpactCoefficients, ModelOptions, VehicleState
 from pitsim.core.vehicle import kinetic_energy
@@ -188,7 +189,8 @@ def _four_dof_car(pre, post, duration, impulse, params) -> CarImpact:
         return (s[0], s[1] - swing * s[3], s[2])
 
     return CarImpact(centre(pre), centre(post), 0.5 * duration * (pre[2] + post[2]), impulse,
-                     kinetic_energy(*pre, params), kinetic_energy(*post, params), 1.0 / mass)
+                     interpret.call(kinetic_energy, *pre, params),
+                     interpret.call(kinetic_energy, *post, params), 1.0 / mass)
 
 
 # --- one impact ---------------------------------------------------------------------------

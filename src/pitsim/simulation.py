@@ -22,6 +22,7 @@ from pitsim.config import (
     load_esc,
     load_vehicle,
 )
+from pitsim.core import interpret
 from pitsim.core import run as core_run
 from pitsim.core.batch import pack_case, run_batch, stack_rows
 from pitsim.core.control import CHANNELS, InputTables, no_tables
@@ -326,7 +327,7 @@ CORE_INPUTS = (
     CoreInput("maneuver", "recontact_duration", ("recontact_duration", "collision_duration"),
               lambda s, target, pursuer: s.resolved_recontact_duration()),
     CoreInput("maneuver", "recontact_damping_ratio", ("restitution",),
-              lambda s, target, pursuer: compliant_damping_ratio(s.restitution)),
+              lambda s, target, pursuer: interpret.call(compliant_damping_ratio, s.restitution)),
     CoreInput("maneuver", "sliding_speed", (), lambda s, target, pursuer: SLIDING_SPEED),
     CoreInput("maneuver", "control_period", ("control_period", "time_step"),
               lambda s, target, pursuer: max(s.control_period, s.time_step)),
@@ -442,7 +443,8 @@ def simulate(scenario: Scenario | None = None) -> Result:
     inputs = core_inputs(scenario, target, pursuer)
     params = target_params(scenario, target)
     try:
-        raw = core_run.run_maneuver(inputs[0], inputs[1], params, pursuer.params(), *inputs[2:])
+        raw = interpret.call(core_run.run_maneuver, inputs[0], inputs[1], params,
+                             pursuer.params(), *inputs[2:])
     except Exception as exc:  # a numerical breakdown in the compiled core (a singular solve)
         raise SimulationError(f"the physics broke down for this scenario ({_core_error(exc)})"
                               ) from None
@@ -456,7 +458,7 @@ def simulate(scenario: Scenario | None = None) -> Result:
                 yaw_weight(target_track.vx, params))
     gap = raw.gap[:n].copy()
     options = inputs[2]
-    load_transfer = load_transfer_series(raw, params, options)
+    load_transfer = interpret.call(load_transfer_series, raw, params, options)
     metrics = metrics_of(raw, params, pursuer.params(), load_transfer)
     return Result(scenario, target, pursuer, time, target_track, pursuer_track, gap,
                   raw.contact_force[:n].copy(), raw.brake_pressure[:n].copy(), j, contacts,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import socket
+import threading
 from pathlib import Path
 
 __all__ = ["DEFAULT_PORT", "LOCAL", "make_server", "serve", "warm_up"]
@@ -12,11 +13,19 @@ DEFAULT_PORT = 5006
 LOCAL = ("127.0.0.1", "localhost", "::1")
 
 
-def warm_up() -> None:
-    """Compile (or load from the cache) the core before the first page asks for a run."""
+def warm_up() -> threading.Thread:
+    """Compile (or load from the cache) the core in a thread of its own: the page's runs are
+    interpreted until it is ready (pitsim.core.interpret), so the app answers at once."""
+    from pitsim.core import interpret
     from pitsim.simulation import simulate
 
-    simulate()
+    def compile_core() -> None:
+        with interpret.using("compiled"):
+            simulate()
+
+    thread = threading.Thread(target=compile_core, name="pitsim-compile", daemon=True)
+    thread.start()
+    return thread
 
 
 def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None):

@@ -8,7 +8,9 @@ from numba import njit, types
 from pitsim.core.cache import CACHE_FOLDER
 
 __all__ = [
+    "DECLARED",
     "JIT_OPTIONS",
+    "OVERLOAD_OPTIONS",
     "core_njit",
     "inline_jit",
     "jit",
@@ -17,6 +19,13 @@ __all__ = [
 # error_model="numpy": a division by zero gives inf/NaN (which the run and the collision
 # solve detect and report) instead of raising ZeroDivisionError deep inside the core
 JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+# a numba overload is compiled into each caller and cached with it (no cache of its own)
+OVERLOAD_OPTIONS = {k: v for k, v in JIT_OPTIONS.items() if k != "cache"}
+
+# every function declared with core_njit, in the order of declaration (core.interpret runs
+# them in the Python interpreter)
+DECLARED = []
 
 @contextlib.contextmanager
 def _core_cache():
@@ -38,7 +47,9 @@ def core_njit(**options):
     parallel=True), cached in CACHE_FOLDER."""
     def declare(function):
         with _core_cache():
-            return njit(**JIT_OPTIONS, **options)(function)
+            dispatcher = njit(**JIT_OPTIONS, **options)(function)
+        DECLARED.append(dispatcher)
+        return dispatcher
 
     return declare
 

@@ -11,7 +11,7 @@ import numpy as np
 from numba import prange
 from numba.extending import overload
 
-from pitsim.core._jit import JIT_OPTIONS, core_njit
+from pitsim.core._jit import OVERLOAD_OPTIONS, core_njit
 from pitsim.core.control import N_CHANNELS, InputTables
 from pitsim.core.measures import METRIC_NAMES, load_transfer_series, run_summary
 from pitsim.core.run import ManeuverParams, run_maneuver
@@ -72,7 +72,7 @@ def from_row(kind, row, start):
 
 
 # compiled into each caller and cached with it (a function made by exec has no file to cache in)
-@overload(from_row, jit_options={k: v for k, v in JIT_OPTIONS.items() if k != "cache"})
+@overload(from_row, jit_options=OVERLOAD_OPTIONS)
 def _from_row(kind, row, start):
     """from_row in compiled code: the constructor call written out from the NamedTuple's
     declaration (its fields and their types), compiled into the caller."""

@@ -1,7 +1,7 @@
 """Control inputs: the pursuer's ramp steering (Eq. 1), input tables over time, the target's
 driver, ESC, and the ABS of a braking pursuer."""
 
-from math import atan2, cos, sin
+from math import atan2, cos, sin, sqrt
 from typing import NamedTuple
 
 import numpy as np
@@ -238,7 +238,7 @@ def driver_steering(delayed, lane_y, lane_heading, previous_steer, params, drive
     """
     if not driver.active:
         return previous_steer
-    speed = (delayed.vx * delayed.vx + delayed.vy * delayed.vy) ** 0.5
+    speed = sqrt(delayed.vx * delayed.vx + delayed.vy * delayed.vy)
     preview = max(speed * driver.preview_time, driver.min_preview)
     heading_error = lane_heading - delayed.heading
     heading_error = atan2(sin(heading_error), cos(heading_error))

@@ -21,12 +21,13 @@ reached at the end of the window. ``PAPER_LITERAL`` keeps the printed Eqs. 8-12 
 corrected).
 """
 
-from math import cos, pi, sin
+from math import asin, cos, exp, pi, sin, tan, tanh
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import overload
 
-from pitsim.core._jit import inline_jit, jit
+from pitsim.core._jit import OVERLOAD_OPTIONS, inline_jit, jit
 from pitsim.core.tires import SLIP_PAPER, axle_force_limits
 from pitsim.core.types import CONSISTENT, GRAVITY, PAPER_LITERAL, ImpactCoefficients
 from pitsim.core.vehicle import (
@@ -73,6 +74,7 @@ __all__ = [
     "impact_residual_paper_literal",
     "motion_of",
     "planar_effective_mass",
+    "solve_linear",
     "planar_impact",
     "pre_impact_friction_sign",
     "roll_levers",
@@ -466,6 +468,23 @@ def impact_residual(x, pre_target, pre_pursuer, geometry, coefficients, steering
                                       friction_sign, closure)
 
 
+def solve_linear(a, b):
+    """x with a x = b, by LAPACK's dgesv (LU with partial pivoting) from scipy's LAPACK, the
+    one numba's np.linalg.solve calls: the same bits interpreted and compiled (numpy's solve
+    links another LAPACK and differs in the last bits; core.interpret)."""
+    from scipy.linalg import lapack
+
+    _, _, x, info = lapack.dgesv(a, b)
+    if info > 0:
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+    return x
+
+
+@overload(solve_linear, jit_options=OVERLOAD_OPTIONS)
+def _solve_linear_compiled(a, b):
+    return lambda a, b: np.linalg.solve(a, b)
+
+
 @jit
 def _newton(x, args):
     """Damped Newton iteration on ``impact_residual(x, *args)``; returns (x, iterations,
@@ -490,7 +509,7 @@ def _newton(x, args):
             x[j] = keep
             for i in range(12):
                 jac[i, j] = (up[i] - down[i]) / (2.0 * h)
-        step = np.linalg.solve(jac, f)
+        step = solve_linear(jac, f)
         alpha = 1.0
         trial = x - step
         f_trial = impact_residual(trial, *args)
@@ -916,11 +935,11 @@ def compliant_damping_ratio(restitution):
     hi = 0.5 * pi - 1e-9
     for _ in range(80):
         beta = 0.5 * (lo + hi)
-        if np.exp(-np.tan(beta) * (pi - 2.0 * beta)) > restitution:
+        if exp(-tan(beta) * (pi - 2.0 * beta)) > restitution:
             lo = beta
         else:
             hi = beta
-    return np.sin(0.5 * (lo + hi))
+    return sin(0.5 * (lo + hi))
 
 
 @jit
@@ -934,10 +953,10 @@ def compliant_contact_gains(effective_mass, damping_ratio, duration):
     damped limit zeta = 1 (e <= exp(-2)); the quotient itself is 0/0 there, and gave a
     contact without stiffness (the cars passed through each other, issue 10).
     """
-    beta = np.arcsin(min(1.0, damping_ratio))
+    beta = asin(min(1.0, damping_ratio))
     omega_n = 2.0 / duration
     if 0.5 * pi - beta > 1e-6:
-        omega_n = (pi - 2.0 * beta) / (duration * np.cos(beta))
+        omega_n = (pi - 2.0 * beta) / (duration * cos(beta))
     return (effective_mass * omega_n * omega_n,
             2.0 * damping_ratio * effective_mass * omega_n)
 
@@ -956,7 +975,7 @@ def compliant_contact_force(penetration, penetration_rate, tangential_speed, sti
     normal = stiffness * penetration + damping * penetration_rate
     if normal <= 0.0:
         return 0.0, 0.0
-    return normal, -tangential_ratio * normal * np.tanh(tangential_speed / sliding_speed)
+    return normal, -tangential_ratio * normal * tanh(tangential_speed / sliding_speed)
 
 
 @jit

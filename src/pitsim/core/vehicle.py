@@ -13,7 +13,7 @@ of ``bicycle_derivatives``, ``tire_forces`` and ``four_dof_derivatives``; every 
 below them takes the angle. docs/design.md, "Tire law and vehicle model".
 """
 
-from math import cos, sin
+from math import cos, sin, tanh
 
 import numpy as np
 
@@ -187,7 +187,7 @@ def brake_forces(vx, vy, yaw_rate, steer, pressures, loads, params, road_frictio
         wheel_speed, _ = wheel_velocity(vx, vy, yaw_rate, i, steer, params)
         force = gain * pressures[i] / params.wheel_radius
         force = min(force, road_friction * loads[i])
-        forces[i] = -force * np.tanh(wheel_speed / 0.3)
+        forces[i] = -force * tanh(wheel_speed / 0.3)
     return forces
 
 
@@ -257,7 +257,7 @@ def combined_slip_axle_forces(alpha_front, alpha_rear, brake, locked_lateral, lo
                 total[axle] += locked_lateral[i]
                 continue
             peak = road_friction * loads[i]
-            limit2 = peak ** 2 - brake[i] ** 2
+            limit2 = peak * peak - brake[i] * brake[i]
             limit = np.sqrt(limit2) if limit2 > 0.0 else 0.0
             wheel_stiffness = stiffness * loads[i] / axle_load
             if magic_formula:

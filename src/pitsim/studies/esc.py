@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from pitsim.config import Scenario  # noqa: E402
+from pitsim.core import interpret  # noqa: E402
 from pitsim.core.contact import outline_corners  # noqa: E402
 from pitsim.core.measures import HIT_WINDOW  # noqa: E402
 from pitsim.plots import mark_contacts, save_figure  # noqa: E402
@@ -122,7 +123,7 @@ def _trajectories(results: dict[str, Result], severity: str, number: int, out: P
             ax.plot(track.X[shown], track.Y[shown], color=color, lw=1, ls="--")
             for n, t in enumerate(np.arange(t0, r.time[-1], 0.5)):
                 i = min(int(np.searchsorted(r.time, t)), len(r.time) - 1)
-                corners = outline_corners(track.X[i], track.Y[i], track.heading[i],
+                corners = interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
                                           vehicle.a + vehicle.front_overhang,
                                           vehicle.b + vehicle.rear_overhang, vehicle.half_width)
                 ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.1))

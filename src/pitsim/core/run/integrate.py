@@ -15,7 +15,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-from pitsim.core._jit import JIT_OPTIONS, inline_jit, jit
+from pitsim.core._jit import OVERLOAD_OPTIONS, inline_jit, jit
 from pitsim.core.run.contact_force import NO_FORCE, outline_gap, relative_speed_bound
 from pitsim.core.run.context import STATUS_NOT_FINITE, STATUS_OK
 from pitsim.core.run.derivatives import (
@@ -100,20 +100,17 @@ stages k: the continuous extension of order 3 of the classical RK4 (Hairer, Nors
 Solving ODEs I, 2nd ed., Sec. II.6, Eq. 6.7); theta = 1 is the step itself to round-off."""
 
 # compiled into each caller and cached with it (a function made by exec has no file to cache in)
-_OVERLOAD_OPTIONS = {k: v for k, v in JIT_OPTIONS.items() if k != "cache"}
-
-
-@overload(rk4_stage, jit_options=_OVERLOAD_OPTIONS)
+@overload(rk4_stage, jit_options=OVERLOAD_OPTIONS)
 def _rk4_stage_compiled(s, k, h):
     return _compiled(_RK4_STAGE, s)
 
 
-@overload(rk4_sum, jit_options=_OVERLOAD_OPTIONS)
+@overload(rk4_sum, jit_options=OVERLOAD_OPTIONS)
 def _rk4_sum_compiled(s, k, h):
     return _compiled(_RK4_SUM, s)
 
 
-@overload(rk4_dense, jit_options=_OVERLOAD_OPTIONS)
+@overload(rk4_dense, jit_options=OVERLOAD_OPTIONS)
 def _rk4_dense_compiled(s, k, h, theta):
     return _compiled(_RK4_DENSE, s)
 

@@ -161,6 +161,7 @@ def _corner(path: Path, evidence: EvidenceFile, chain: Chain) -> None:
 def _paths(evidence: EvidenceFile, best) -> list[tuple]:
     """Both cars of the best fit: (evidence prefix, X path, Y path, outline at the end,
     colour); a crash's cars are v1 and v2 (car 1 drawn as the target)."""
+    from pitsim.core import interpret
     from pitsim.core.contact import outline_corners
     from pitsim.plots import PURSUER_COLOR, TARGET_COLOR, outline_at
 
@@ -172,7 +173,7 @@ def _paths(evidence: EvidenceFile, best) -> list[tuple]:
             car = getattr(best, prefix)
             end = states[-1]
             out.append((prefix, states[:, 0], states[:, 1],
-                        outline_corners(end[0], end[1], end[2], car.cg_to_front_m,
+                        interpret.call(outline_corners, end[0], end[1], end[2], car.cg_to_front_m,
                                         car.cg_to_rear_m, 0.5 * car.width_m), color))
         return out
     result = simulate(best)

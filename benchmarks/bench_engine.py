@@ -181,17 +181,31 @@ def _body(core, state, fx, fy, px, py):
     return c * fx + s * fy, -s * fx + c * fy, x, y
 
 
-def compile_times() -> tuple[float, float]:
-    """(cold compile, load from the cache) of the first run, each in a fresh process [s]."""
+def compile_times() -> dict:
+    """The first runs on a new machine, each in a fresh process from an empty numba cache
+    [s], import included: ``first`` the first ``simulate()`` as a user gets it (the core
+    interpreted, pitsim.core.interpret), ``cli`` the first ``pitsim run`` as a whole process
+    (plots and files included), ``compile`` the first ``simulate()`` with the compiled core
+    (PITSIM_CORE=compiled: what the first study pays), ``cached`` the first ``simulate()``
+    of a new process after that compile (the core loaded from numba's cache)."""
     code = ("import time; t = time.perf_counter(); from pitsim import simulate; simulate(); "
             "print(time.perf_counter() - t)")
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        cold = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+
+    def seconds(env: dict) -> float:
+        return float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
                                     capture_output=True, text=True).stdout)
-        warm = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                    capture_output=True, text=True).stdout)
-    return cold, warm
+
+    env = {k: v for k, v in os.environ.items() if k != "PITSIM_CORE"}
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+        env["NUMBA_CACHE_DIR"] = cache
+        times = {"first": seconds(env)}
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "pitsim", "run", "--out", out, "--quiet"],
+                       env=env, check=True, capture_output=True)
+        times["cli"] = time.perf_counter() - start
+        times["compile"] = seconds({**env, "PITSIM_CORE": "compiled"})
+        times["cached"] = seconds(env)
+    return times
 
 
 def per_run(function, repeats: int) -> float:
@@ -220,8 +234,9 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
-    cold, warm = compile_times()
-    print(f"first run in a fresh process: {cold:.1f} s compiling, {warm:.2f} s from the cache")
+    first = compile_times()
+    print(f"first run in a fresh process: {first['first']:.1f} s (the core interpreted), "
+          f"{first['compile']:.1f} s compiling, {first['cached']:.2f} s from the cache")
     scenario = Scenario()
     engine = per_run(lambda: simulate(scenario), 50)
     m = simulate(scenario).metrics

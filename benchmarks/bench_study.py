@@ -7,8 +7,9 @@ docs/performance.md (the summary and the cost per case against n).
                                                                 # docs/performance.md
 
 1. First run of a fresh install: ``simulate()`` in a new process with an empty numba cache
-   (compiling), then again from the cache; the compile against a 10^7-iteration Python loop
-   timed in the same run (issue 19: at most 8 x).
+   (the core interpreted: nothing compiles), against a 10^7-iteration Python loop timed in
+   the same run (issue 19: at most 8 x); the first ``pitsim run`` as a whole process; the
+   compile of the core (what the first study pays) and a first run from numba's cache.
 2. Warm single-run latency: ``simulate()`` of the nominal scenario, median of 200 (the
    interactive app's case; target <= 10 ms).
 3. Where one case's time goes (one core, nominal case): the stages of the engine, the
@@ -229,6 +230,7 @@ def per_n_table(r: dict) -> str:
 
 def table(r: dict) -> str:
     fast, fixed = r["profile"]["fast"], r["profile"]["fixed"]
+    first = r["first"]
     ms = 1e3
     lines = [
         f"Measured {r['date']} by `benchmarks/bench_study.py` on {r['machine']}"
@@ -236,10 +238,17 @@ def table(r: dict) -> str:
         "",
         "| what | result |",
         "|---|---|",
-        f"| first run of a fresh install (`simulate()`, empty numba cache: compiling) | "
-        f"{r['cold']:.1f} s = {r['cold'] / r['loop']:.1f} × a 10^7-iteration Python loop "
-        f"({r['loop']:.2f} s here; target ≤ {FIRST_RUN_TARGET:g} ×) |",
-        f"| first run in a new process, from numba's on-disk cache | {r['warm']:.2f} s |",
+        f"| **first run of a fresh install** (`simulate()` in a new process, import included, "
+        f"empty numba cache: the core interpreted, nothing compiled) | "
+        f"**{first['first']:.2f} s = {first['first'] / r['loop']:.1f} × a 10^7-iteration "
+        f"Python loop** ({r['loop']:.2f} s here; target ≤ {FIRST_RUN_TARGET:g} ×) |",
+        f"| the first `pitsim run` as a whole process (the table, summary.json, timeseries.csv, "
+        f"trajectory.png, states.png), empty cache | {first['cli']:.1f} s |",
+        f"| compiling the core (what the first study pays; `simulate()` with "
+        f"PITSIM_CORE=compiled, empty cache) | {first['compile']:.1f} s = "
+        f"{first['compile'] / r['loop']:.0f} × the loop |",
+        f"| first `simulate()` in a new process, from numba's on-disk cache | "
+        f"{first['cached']:.2f} s |",
         f"| warm nominal `simulate()` (median of 200; target ≤ 10 ms) | "
         f"**{r['latency'] * ms:.2f} ms** |",
         f"| one nominal case in the core, one core: fast (default) / fixed step | "
@@ -293,9 +302,10 @@ def main() -> None:
                     f"Python {platform.python_version()}"}
     r["loop"] = python_loop()
     print(f"10^7-iteration Python loop: {r['loop']:.2f} s")
-    r["cold"], r["warm"] = compile_times()
-    print(f"first run: {r['cold']:.1f} s compiling ({r['cold'] / r['loop']:.1f} × the loop), "
-          f"{r['warm']:.2f} s from the cache")
+    r["first"] = compile_times()
+    print(f"first run: {r['first']['first']:.2f} s ({r['first']['first'] / r['loop']:.1f} × "
+          f"the loop; `pitsim run` {r['first']['cli']:.1f} s), compiling "
+          f"{r['first']['compile']:.1f} s, {r['first']['cached']:.2f} s from the cache")
     scenario = Scenario()
     simulate(scenario)
     times = []

@@ -75,8 +75,8 @@ def animate_run(result, path: str | Path, frame_interval: float = 0.04, speed: f
         for (track, vehicle, _), body, front, trail in zip(cars, bodies, fronts, trails,
                                                            strict=True):
             corners = interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
-                                      vehicle.a + vehicle.front_overhang,
-                                      vehicle.b + vehicle.rear_overhang, vehicle.half_width)
+                                     vehicle.a + vehicle.front_overhang,
+                                     vehicle.b + vehicle.rear_overhang, vehicle.half_width)
             body.set_xy(corners)
             front.set_data(corners[[3, 0], 0], corners[[3, 0], 1])
             trail.set_data(track.X[shown & (result.time <= result.time[i])],

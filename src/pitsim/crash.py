@@ -267,8 +267,9 @@ def crash_outputs(result: CrashResult) -> dict:
             })
         heading = getattr(m, f"{role}_rest_heading_rad")
         out.update({
-            f"{prefix}_dv_m_s": float(interpret.call(first_episode_delta_v,
-                time, states, result.contacts, len(time), len(result.contacts))),
+            f"{prefix}_dv_m_s": float(interpret.call(
+                first_episode_delta_v, time, states, result.contacts, len(time),
+                len(result.contacts))),
             f"{prefix}_rest_x_m": getattr(m, f"{role}_rest_x_m"),
             f"{prefix}_rest_y_m": getattr(m, f"{role}_rest_y_m"),
             f"{prefix}_dyaw_deg": math.degrees(heading - states[0, 2]),
@@ -533,8 +534,8 @@ def plot_crash_paths(results: list[tuple[CrashResult, dict]], out: Path, name: s
                     label=f"{prefix} {car.name or ''} (predicted)".replace("  ", " "))
             for k, fill in ((0, False), (len(states) - 1, True)):
                 corners = interpret.call(outline_corners, states[k, 0], states[k, 1], states[k, 2],
-                                          car.cg_to_front_m, car.cg_to_rear_m,
-                                          0.5 * car.width_m)
+                                         car.cg_to_front_m, car.cg_to_rear_m,
+                                         0.5 * car.width_m)
                 ax.add_patch(Polygon(corners, closed=True, fill=fill, alpha=0.35 if fill
                                      else 1.0, facecolor=color, edgecolor=color, lw=0.8))
             del a

@@ -35,8 +35,8 @@ def yaw_weight(vx: np.ndarray, params: VehicleParams) -> np.ndarray:
 def index_j(vy: np.ndarray, yaw_rate: np.ndarray, weight: np.ndarray) -> np.ndarray:
     """J = |vy| + |W yaw_rate| [m/s]: skidding plus weighted spinning (Eq. 15)."""
     return np.asarray(interpret.call(skid_spin_index, np.asarray(vy, dtype=float),
-                                      np.asarray(yaw_rate, dtype=float),
-                                      np.asarray(weight, dtype=float)))
+                                     np.asarray(yaw_rate, dtype=float),
+                                     np.asarray(weight, dtype=float)))
 
 
 # The fields of Metrics: the core's declaration of the metrics (METRIC_FIELDS: name, unit,

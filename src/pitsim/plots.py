@@ -48,8 +48,8 @@ CONTACT_COLOR = "#f39c12"
 def outline_at(track, vehicle, i) -> np.ndarray:
     """The 4 x 2 corners of a car's body outline [m, road frame] at sample ``i`` of its track."""
     return interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
-                           vehicle.a + vehicle.front_overhang, vehicle.b + vehicle.rear_overhang,
-                           vehicle.half_width)
+                          vehicle.a + vehicle.front_overhang, vehicle.b + vehicle.rear_overhang,
+                          vehicle.half_width)
 
 
 def contact_marks(result) -> list[tuple[float, float]]:

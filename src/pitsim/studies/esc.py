@@ -124,8 +124,8 @@ def _trajectories(results: dict[str, Result], severity: str, number: int, out: P
             for n, t in enumerate(np.arange(t0, r.time[-1], 0.5)):
                 i = min(int(np.searchsorted(r.time, t)), len(r.time) - 1)
                 corners = interpret.call(outline_corners, track.X[i], track.Y[i], track.heading[i],
-                                          vehicle.a + vehicle.front_overhang,
-                                          vehicle.b + vehicle.rear_overhang, vehicle.half_width)
+                                         vehicle.a + vehicle.front_overhang,
+                                         vehicle.b + vehicle.rear_overhang, vehicle.half_width)
                 ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.1))
                 ax.plot(corners[[3, 0], 0], corners[[3, 0], 1], color=color, lw=3,
                         label=f"{label} (heavy edge: front)" if n == 0 else None)

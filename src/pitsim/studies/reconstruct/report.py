@@ -174,7 +174,7 @@ def _paths(evidence: EvidenceFile, best) -> list[tuple]:
             end = states[-1]
             out.append((prefix, states[:, 0], states[:, 1],
                         interpret.call(outline_corners, end[0], end[1], end[2], car.cg_to_front_m,
-                                        car.cg_to_rear_m, 0.5 * car.width_m), color))
+                                       car.cg_to_rear_m, 0.5 * car.width_m), color))
         return out
     result = simulate(best)
     return [(car, track.X, track.Y, outline_at(track, vehicle, -1), color)

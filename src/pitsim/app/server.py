@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
 import logging
+import os
 import socket
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -13,19 +17,33 @@ DEFAULT_PORT = 5006
 LOCAL = ("127.0.0.1", "localhost", "::1")
 
 
-def warm_up() -> threading.Thread:
-    """Compile (or load from the cache) the core in a thread of its own: the page's runs are
-    interpreted until it is ready (pitsim.core.interpret), so the app answers at once."""
+def warm_up() -> subprocess.Popen | None:
+    """Have the compiled core ready for the page's runs without making the page wait: loaded
+    in a thread if numba's cache holds it, else compiled by a process of its own (on the other
+    core; the page's runs are interpreted meanwhile, pitsim.core.interpret, and use the
+    compiled core once it is cached). The process is stopped when the app ends; returns it."""
     from pitsim.core import interpret
+    from pitsim.core import run as core_run
     from pitsim.simulation import simulate
 
-    def compile_core() -> None:
-        with interpret.using("compiled"):
-            simulate()
+    if interpret.compiled_ready(core_run.run_maneuver):
+        threading.Thread(target=simulate, name="pitsim-load-core", daemon=True).start()
+        return None
+    child = subprocess.Popen(  # a session of its own: a Ctrl-C of the app does not reach it
+        [sys.executable, "-c", "from pitsim import simulate; simulate()"],
+        env={**os.environ, "PITSIM_CORE": "compiled"}, stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    atexit.register(_stop, child)
+    return child
 
-    thread = threading.Thread(target=compile_core, name="pitsim-compile", daemon=True)
-    thread.start()
-    return thread
+
+def _stop(child: subprocess.Popen) -> None:
+    if child.poll() is None:
+        child.terminate()
+        try:
+            child.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            child.kill()
 
 
 def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None):

@@ -113,8 +113,8 @@ def readme_line(r: dict) -> str:
     return (f"Installing took {one:.0f} s for the first command and {cold['test']:.0f} s more "
             f"for the second, downloading everything ({r['date']}, {r['machine']}"
             f"{', ' + r['note'] if r['note'] else ''}; "
-            "[docs/performance.md](docs/performance.md#installing)); the first run's "
-            "compile and the tests come on top.")
+            "[docs/performance.md](docs/performance.md#installing)); the first run (nothing "
+            "compiles: docs/performance.md, the first run) and the tests come on top.")
 
 
 def _replace(path: Path, begin: str, end: str, text: str) -> None:

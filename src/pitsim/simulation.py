@@ -442,6 +442,7 @@ def simulate(scenario: Scenario | None = None) -> Result:
     pursuer = cached_vehicle(scenario.pursuer_vehicle, "pursuer_vehicle")
     inputs = core_inputs(scenario, target, pursuer)
     params = target_params(scenario, target)
+    interpret.mode()  # a bad PITSIM_CORE raises its own ValueError, not a physics error
     try:
         raw = interpret.call(core_run.run_maneuver, inputs[0], inputs[1], params,
                              pursuer.params(), *inputs[2:])

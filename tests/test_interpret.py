@@ -141,6 +141,24 @@ def test_a_process_compiles_once_its_interpreted_runs_cost_the_budget(monkeypatc
         assert not interpret.will_compile(core_run.run_maneuver)
 
 
+def test_where_python_raises_and_compiled_code_gives_inf_the_compiled_core_answers(
+        monkeypatch):
+    """A contact of zero duration: omega_n = 2 / T is a ZeroDivisionError in Python and inf
+    in the compiled core (error_model="numpy"), which the run detects; the interpreted call
+    hands it to the compiled core and compiles from then on."""
+    from pitsim.core.impact import compliant_contact_gains
+
+    monkeypatch.setattr(interpret, "_spent", [0.0])
+    monkeypatch.setattr(interpret, "compiled_ready", lambda function: False)
+    with pytest.raises(ZeroDivisionError):
+        interpret.interpreted(compliant_contact_gains)(1500.0, 0.3, 0.0)
+    stiffness, damping = interpret.call(compliant_contact_gains, 1500.0, 0.3, 0.0)
+    assert stiffness == damping == np.inf
+    assert interpret.will_compile(compliant_contact_gains)
+    with interpret.using("interpreted"), pytest.raises(ZeroDivisionError):
+        interpret.call(compliant_contact_gains, 1500.0, 0.3, 0.0)
+
+
 def test_a_bad_pitsim_core_is_one_line_and_exit_2(tmp_path):
     env = {**os.environ, "PITSIM_CORE": "fast", "PYTHONPATH": str(SRC)}
     done = subprocess.run([sys.executable, "-m", "pitsim", "run", "--out", str(tmp_path)],

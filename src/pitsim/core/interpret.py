@@ -25,6 +25,8 @@ import threading
 import time
 import types
 
+import numpy as np
+
 from pitsim.core._jit import DECLARED
 
 __all__ = ["INTERPRETED_BUDGET_S", "MODES", "call", "compiled_ready", "interpreted", "mode",
@@ -115,11 +117,22 @@ def will_compile(function) -> bool:
 def call(function, *args):
     """``function(*args)`` for a core function: compiled where that costs no compile (or
     where PITSIM_CORE says so, or once this process has spent INTERPRETED_BUDGET_S
-    interpreted), else interpreted, with the same result to the bit."""
+    interpreted), else interpreted, with the same result to the bit.
+
+    Where the compiled core gives inf or NaN (numba's error_model="numpy": a division by
+    zero, the square root of a negative number), Python raises (ZeroDivisionError,
+    ValueError: math domain error); such a run is given to the compiled core, so that both
+    ways end alike. numpy's warnings of the same cases are not shown, as compiled."""
     if _use_compiled(function):
         return function(*args)
     start = time.perf_counter()
     try:
-        return interpreted(function)(*args)
+        with np.errstate(all="ignore"):
+            return interpreted(function)(*args)
+    except (ArithmeticError, ValueError):
+        if mode() == "interpreted":
+            raise
+        _spent[0] = max(_spent[0], INTERPRETED_BUDGET_S)  # compiled from now on
+        return function(*args)
     finally:
         _spent[0] += time.perf_counter() - start

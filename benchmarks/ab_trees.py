@@ -9,7 +9,7 @@ random PIT cases, every column inside compiled loops (no call from Python per ca
 unboxing of the records would be timed with the stage): the stages of the engine (a loop
 running the stages up to the first, the second and the third; their differences),
 ``run_maneuver`` as a whole, the load-transfer series and the summary of its output (each
-repeated 10 times), and the parallel batch (``run_batch``) on the same rows. The engine
+repeated 10 and 50 times), and the parallel batch (``run_batch``) on the same rows. The engine
 before issue 18 (``pitsim.core.engine``) and after it (``pitsim.core.run``) are both
 understood. It prints one line per process and the
 ratio new / old of each column's minimum over the pairs (issue 18: "no slower, paired runs,
@@ -115,7 +115,7 @@ cases = [Scenario(speed=float(rng.uniform(15, 30)),
                   road_friction=float(rng.uniform(0.6, 1.0))) for _ in range(40)]
 rows = stack_rows([pack_scenario(s) for s in cases])
 calls = [lambda: stages(rows, 1), lambda: stages(rows, 2), lambda: stages(rows, 3),
-         lambda: runs(rows, 0, 0), lambda: runs(rows, 10, 0), lambda: runs(rows, 0, 10),
+         lambda: runs(rows, 0, 0), lambda: runs(rows, 10, 0), lambda: runs(rows, 0, 50),
          lambda: run_batch(rows)]
 for call in calls:  # compiled (or loaded) before any timing
     call()
@@ -126,7 +126,7 @@ for _ in range(8):
         call()
         best[j] = min(best[j], time.process_time() - t)
 pre, first, post, run, ltr, summary, batch = best
-columns = (pre, first - pre, post - first, run, (ltr - run) / 10, (summary - run) / 10, batch)
+columns = (pre, first - pre, post - first, run, (ltr - run) / 10, (summary - run) / 50, batch)
 print(" ".join(f"{v / len(rows) * 1e3:.4f}" for v in columns))
 """
 
@@ -157,7 +157,8 @@ def main() -> None:
     old = [min(r[i] for r in runs["old"]) for i in range(len(COLUMNS))]
     new = [min(r[i] for r in runs["new"]) for i in range(len(COLUMNS))]
     for name, a, b in zip(COLUMNS, old, new, strict=True):
-        print(f"{name:16s} old {a:.4f}  new {b:.4f}  new/old {b / a:.3f}")
+        ratio = f"{b / a:.3f}" if a > 0 else "-"
+        print(f"{name:16s} old {a:.4f}  new {b:.4f}  new/old {ratio}")
 
 
 if __name__ == "__main__":

@@ -195,16 +195,17 @@ def _compile_record(index: Path) -> Path:
 
 
 @contextlib.contextmanager
-def _compiling_the_core(quiet: bool):
+def _compiling_the_core(quiet: bool, always: bool = False):
     """Around a run that compiles the core (a cold numba cache, where the run is not
     interpreted: pitsim.core.interpret): say that the core compiles, how long the last
     compile on this machine took (recorded beside the cache), the seconds elapsed on a
-    terminal, and at the end how long it took. Nothing when nothing compiles, or quiet."""
+    terminal, and at the end how long it took. Nothing when nothing compiles (unless
+    ``always``), or quiet."""
     from pitsim.core import interpret
     from pitsim.core import run as core_run
 
     index = _core_cache_index()
-    if quiet or index is None or not interpret.will_compile(core_run.run_maneuver):
+    if quiet or index is None or not (always or interpret.will_compile(core_run.run_maneuver)):
         yield
         return
     record = _compile_record(index)
@@ -1146,6 +1147,49 @@ def _invalid_line(summary: dict, table: str) -> None:
         console.print(f"{summary['invalid_cases']} of {len(summary['cases'])} cases have "
                       f"invalid physics (invalid_reasons in {table}; README, 'What valid "
                       "means')", highlight=False)
+
+
+@app.command("compile")
+def compile_command(quiet: Annotated[bool, typer.Option(
+        "--quiet", "-q", help="print nothing")] = False) -> None:
+    """Compile the core for this machine now, into numba's cache: single runs, the batch of
+    the studies and the crashes of reconstructions. Nothing needs it (a single run is
+    interpreted until the core is compiled, the first study compiles it); it is for a
+    container image or a cluster's workers, so that no later process compiles."""
+    from pitsim.config import Scenario
+    from pitsim.config.crash import CrashCase
+    from pitsim.core import interpret
+    from pitsim.core.batch import run_batch, stack_rows
+    from pitsim.core.crash_batch import run_crash_batch
+    from pitsim.core.run import run_maneuver
+    from pitsim.core.run.crash import run_crash
+    from pitsim.crash import simulate_crash, simulate_crash_batch
+    from pitsim.simulation import pack_scenario, simulate, simulate_rows
+
+    case = CrashCase.model_validate(_COMPILE_CRASH)
+    entries = (run_maneuver, run_batch, run_crash, run_crash_batch)
+    ready = all(interpret.compiled_ready(entry) for entry in entries)
+    start = time.monotonic()
+    with _compiling_the_core(quiet, always=not ready), interpret.using("compiled"):
+        simulate()
+        simulate_rows(stack_rows([pack_scenario(Scenario(duration_after_contact=0.2))]))
+        simulate_crash(case)
+        simulate_crash_batch([case])
+    if ready and not quiet:
+        console.print(f"the core is compiled for this machine already (numba's cache): "
+                      f"loaded in {time.monotonic() - start:.1f} s", style="dim")
+
+
+# two cars of the staged tests' size in an offset side impact: what `pitsim compile` runs
+_COMPILE_CRASH = {
+    "case_id": "compile", "road_friction": 0.8, "duration_s": 1.0,
+    **{car: {"name": car, "mass_kg": 1500.0, "yaw_inertia_kg_m2": 2800.0,
+             "cg_to_front_m": 2.0, "cg_to_rear_m": 2.6, "width_m": 1.8, "wheelbase_m": 2.7,
+             "cg_to_front_axle_m": 1.1, "wheels": "locked", **pose}
+       for car, pose in (("v1", {"x_m": -3.0, "y_m": -1.5, "heading_deg": 0.0,
+                                 "speed_m_s": 15.0}),
+                         ("v2", {"x_m": 0.0, "y_m": 0.0, "heading_deg": 90.0,
+                                 "speed_m_s": 5.0}))}}
 
 
 @app.command("app")

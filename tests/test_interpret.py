@@ -111,22 +111,30 @@ def test_the_interpreted_newton_solve_uses_numbas_lapack():
         solve_linear(np.zeros((12, 12)), np.ones(12))
 
 
-def test_the_first_run_on_a_new_machine_compiles_nothing_and_gives_the_compiled_bits(tmp_path):
-    """Issue 19: `pitsim run` with an empty numba cache runs interpreted (no "compiling the
-    core" line), and its summary.json is the compiled run's, number for number."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(SRC)}
-    env.pop("PITSIM_CORE", None)
-    out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "pitsim", "run", "--out", str(out)],
-                          capture_output=True, text=True, env=env, timeout=600)
-    assert done.returncode == 0, done.stderr
-    assert "compiling" not in done.stdout + done.stderr
-    assert not any((tmp_path / "cache").rglob("*.nbc"))  # nothing compiled, nothing cached
-    first = json.loads((out / "summary.json").read_text())
-    with interpret.using("compiled"):
-        compiled = simulate(Scenario()).summary()
-    assert json.dumps(first["metrics"]) == json.dumps(compiled["metrics"])
-    assert json.dumps(first["contacts"]) == json.dumps(compiled["contacts"])
+@pytest.mark.parametrize("command", [["run", "--quiet", "--out", "{out}"],
+                                     ["impact", "examples/impact.toml", "--json"]],
+                         ids=["run", "impact"])
+def test_a_first_single_run_on_a_new_machine_compiles_nothing(tmp_path, command):
+    """Issue 19: `pitsim run` and `pitsim impact` with an empty numba cache run the core
+    interpreted (no "compiling the core" line, nothing cached), and give what the compiled
+    core gives, number for number (summary.json; the impact's JSON)."""
+    outputs = {}
+    for mode in ("auto", "compiled"):
+        env = {**os.environ, "PYTHONPATH": str(SRC), "PITSIM_CORE": mode}
+        if mode == "auto":
+            env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")  # empty: a new machine
+        out = tmp_path / mode
+        done = subprocess.run([sys.executable, "-m", "pitsim",
+                               *(arg.format(out=out) for arg in command)],
+                              capture_output=True, text=True, env=env, cwd=SRC.parent,
+                              timeout=900)
+        assert done.returncode == 0, done.stderr
+        if mode == "auto":
+            assert "compiling" not in done.stdout + done.stderr
+            assert not any((tmp_path / "cache").rglob("*.nbi"))  # nothing compiled
+        text = (out / "summary.json").read_text() if out.exists() else done.stdout
+        outputs[mode] = json.loads(text)
+    assert json.dumps(outputs["auto"]) == json.dumps(outputs["compiled"])
 
 
 def test_a_process_compiles_once_its_interpreted_runs_cost_the_budget(monkeypatch):

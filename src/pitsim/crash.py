@@ -230,7 +230,8 @@ def simulate_crash(case: CrashCase, rule: ImpactRule = IMPACT_RULE) -> CrashResu
                          interpret.call(load_transfer_series, raw, params_1, options))
     return CrashResult(case, raw.time[:n].copy(), raw.target[:n].copy(),
                        raw.pursuer[:n].copy(), raw.contacts[: raw.n_contacts].copy(), metrics,
-                       coefficients.restitution, coefficients.tangential_ratio, critical, shift)
+                       float(coefficients.restitution), float(coefficients.tangential_ratio),
+                       float(critical), float(shift))
 
 
 def crash_outputs(result: CrashResult) -> dict:

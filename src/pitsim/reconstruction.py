@@ -303,7 +303,8 @@ def _planar(case: ImpactCase, target, pursuer, ratio_kind: int, value: float) ->
         pre_2 = (case.pursuer.vx, case.pursuer.vy, case.pursuer.yaw_rate)
         body_2 = core.PlanarBody(1 / m2, 1 / i2, *rotate(theta2, x2, y2),
                                  *rotate(theta2, *pre_2[:2]), pre_2[2])
-    res = core.planar_impact(body_1, body_2, case.gamma, case.restitution, ratio_kind, value)
+    res = interpret.call(core.planar_impact, body_1, body_2, case.gamma, case.restitution,
+                         ratio_kind, value)
     if res.status == core.PLANAR_SEPARATING:
         raise ConfigError(_separating(res.closing_speed))
     if res.status == core.PLANAR_NO_NORMAL_IMPULSE:
@@ -379,14 +380,15 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
         return car.steer if car.steer_after is None else car.steer_after
 
     steering = (case.target.steer, after(case.target), case.pursuer.steer, after(case.pursuer))
-    res, critical, used, branch = core.solve_impact_ratio(
-        state(case.target), state(case.pursuer), geometry, coefficients, ratio_kind,
-        tuple(float(v) for v in steering), target.params(), pursuer.params(), options)
+    res, critical, used, branch = interpret.call(
+        core.solve_impact_ratio, state(case.target), state(case.pursuer), geometry,
+        coefficients, ratio_kind, tuple(float(v) for v in steering), target.params(),
+        pursuer.params(), options)
     if math.isnan(critical) and options.collision_model == core.CONSISTENT:  # for the report
-        critical = core.solve_impact_ratio(
-            state(case.target), state(case.pursuer), geometry, coefficients._replace(
-                duration=0.0), core.RATIO_PERCENT_CRITICAL, tuple(float(v) for v in steering),
-            target.params(), pursuer.params(), options)[1]
+        critical = interpret.call(
+            core.solve_impact_ratio, state(case.target), state(case.pursuer), geometry,
+            coefficients._replace(duration=0.0), core.RATIO_PERCENT_CRITICAL,
+            tuple(float(v) for v in steering), target.params(), pursuer.params(), options)[1]
     if not res.converged:
         raise ConfigError(
             f"the collision model did not converge for this case (Newton: {res.iterations} "
@@ -418,7 +420,8 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
         "normal_impulse_N_s": normal,
         "tangential_impulse_N_s": tangential,
         "closing_speed_m_s": pre_normal,
-        "peak_force_N": core.half_sine_force(abs(normal), duration, 0.5 * duration)
+        "peak_force_N": interpret.call(core.half_sine_force, abs(normal), duration,
+                                       0.5 * duration)
         if duration > 0 else None,
         "force_profile": "half-sine over the collision window" if duration > 0
         else "impulsive (no force history)",
@@ -429,10 +432,11 @@ def _collision_model(case: ImpactCase, target: Vehicle, pursuer: Vehicle, ratio_
 
 
 def _closing_speed(case, target, pursuer, geometry, options) -> float:
-    levers = core.contact_levers(geometry, target.params(), pursuer.params(),
-                                 options.collision_model)
+    levers = interpret.call(core.contact_levers, geometry, target.params(), pursuer.params(),
+                            options.collision_model)
     motion = [(c.vx, c.vy, c.yaw_rate, c.roll_rate) for c in (case.target, case.pursuer)]
-    normal, _ = core.contact_relative_velocity(*motion, geometry, geometry.theta2, *levers)
+    normal, _ = interpret.call(core.contact_relative_velocity, *motion, geometry,
+                               geometry.theta2, *levers)
     return normal
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import atexit
+import contextlib
 import logging
 import os
 import socket
@@ -32,9 +33,21 @@ def warm_up() -> subprocess.Popen | None:
     child = subprocess.Popen(  # a session of its own: a Ctrl-C of the app does not reach it
         [sys.executable, "-c", "from pitsim import simulate; simulate()"],
         env={**os.environ, "PITSIM_CORE": "compiled"}, stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        preexec_fn=_end_with_parent)
     atexit.register(_stop, child)
+    interpret.compile_elsewhere(child)  # the page's runs stay interpreted until it is done
     return child
+
+
+def _end_with_parent() -> None:
+    """In the child, before it runs: the kernel sends it SIGTERM when the app ends, however
+    it ends (Linux's PR_SET_PDEATHSIG; elsewhere atexit stops it, on a clean exit)."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1: PR_SET_PDEATHSIG
 
 
 def _stop(child: subprocess.Popen) -> None:
@@ -72,13 +85,13 @@ def make_server(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path 
 
 def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None = None,
           open_browser: bool = True, announce=print) -> None:
-    """Run the app until Ctrl-C (which stops the server cleanly and returns)."""
+    """Run the app until Ctrl-C or SIGTERM (which stop the server cleanly and return)."""
     import signal
 
     for name in ("bokeh", "tornado"):
         logging.getLogger(name).setLevel(logging.WARNING)
+    server = make_server(host, port, folder)  # a port in use fails before anything compiles
     warm_up()
-    server = make_server(host, port, folder)
     server.start()
     url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{server.port}/"
     announce(f"pitsim app: {url} (Ctrl-C stops it)")
@@ -88,9 +101,10 @@ def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, folder: Path | None
     def stop(*_):
         server.io_loop.asyncio_loop.call_soon_threadsafe(server.io_loop.stop)
 
-    previous = signal.signal(signal.SIGINT, stop)
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         server.io_loop.start()
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         server.stop()

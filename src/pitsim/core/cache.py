@@ -7,16 +7,20 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["CACHE_FOLDER", "COMPILE_RECORD"]
+__all__ = ["CACHE_FOLDER", "COMPILE_RECORD", "NOT_COMPILED"]
 
 _CORE = Path(__file__).resolve().parent
+# the core's modules that declare no compiled function: an edit of them compiles nothing again
+NOT_COMPILED = ("cache.py", "interpret.py")
 
 
 def _sources_stamp() -> str:
-    """sha256 of every source file of the core (its path in the core and its bytes) and of
-    numba's version: what every compiled function of the core may depend on."""
+    """sha256 of every source file of the core but NOT_COMPILED (its path in the core and its
+    bytes) and of numba's version: what every compiled function of the core may depend on."""
     digest = hashlib.sha256(numba.__version__.encode())
     for path in sorted(_CORE.rglob("*.py")):
+        if path.name in NOT_COMPILED:
+            continue
         digest.update(path.relative_to(_CORE).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

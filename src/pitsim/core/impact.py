@@ -74,12 +74,12 @@ __all__ = [
     "impact_residual_paper_literal",
     "motion_of",
     "planar_effective_mass",
-    "solve_linear",
     "planar_impact",
     "pre_impact_friction_sign",
     "roll_levers",
     "solve_impact",
     "solve_impact_ratio",
+    "solve_linear",
     "tire_impulse",
     "tire_impulse_linear_increment",
     "tire_impulse_paper_literal",
@@ -482,6 +482,7 @@ def solve_linear(a, b):
 
 @overload(solve_linear, jit_options=OVERLOAD_OPTIONS)
 def _solve_linear_compiled(a, b):
+    """solve_linear in compiled code: numba's np.linalg.solve (scipy's LAPACK dgesv)."""
     return lambda a, b: np.linalg.solve(a, b)
 
 

@@ -29,12 +29,13 @@ import numpy as np
 
 from pitsim.core._jit import DECLARED
 
-__all__ = ["INTERPRETED_BUDGET_S", "MODES", "call", "compiled_ready", "interpreted", "mode",
-           "using", "will_compile"]
+__all__ = ["INTERPRETED_BUDGET_S", "MODES", "call", "compile_elsewhere", "compiled_ready",
+           "interpreted", "mode", "using", "will_compile"]
 
-INTERPRETED_BUDGET_S = 10.0  # interpreted seconds a process spends before it compiles
+INTERPRETED_BUDGET_S = 10.0  # interpreted CPU seconds a process spends before it compiles
 MODES = ("auto", "compiled", "interpreted")
-_spent = [0.0]  # interpreted seconds spent by this process
+_spent = [0.0]  # interpreted CPU seconds spent by this process
+_elsewhere = []  # the processes compiling the core for this one (compile_elsewhere)
 _thread = threading.local()  # .mode: the choice of ``using`` in this thread
 
 
@@ -102,11 +103,23 @@ def compiled_ready(function) -> bool:
     return os.path.isfile(index)
 
 
+def compile_elsewhere(process) -> None:
+    """Another process (a subprocess.Popen) compiles the core into numba's cache for this
+    one: while it runs, this process's runs stay interpreted whatever they cost (the budget
+    waits), and each function runs compiled as soon as the cache holds it."""
+    _elsewhere.append(process)
+
+
 def _use_compiled(function) -> bool:
+    """Whether ``call`` runs ``function`` compiled (the policy of the module docstring)."""
     chosen = mode()
     if chosen != "auto" or not hasattr(function, "py_func"):
         return chosen != "interpreted" and hasattr(function, "py_func")
-    return compiled_ready(function) or _spent[0] >= INTERPRETED_BUDGET_S
+    if compiled_ready(function):
+        return True
+    if any(process.poll() is None for process in _elsewhere):
+        return False
+    return _spent[0] >= INTERPRETED_BUDGET_S
 
 
 def will_compile(function) -> bool:
@@ -116,7 +129,7 @@ def will_compile(function) -> bool:
 
 def call(function, *args):
     """``function(*args)`` for a core function: compiled where that costs no compile (or
-    where PITSIM_CORE says so, or once this process has spent INTERPRETED_BUDGET_S
+    where PITSIM_CORE says so, or once this process has spent INTERPRETED_BUDGET_S of CPU
     interpreted), else interpreted, with the same result to the bit.
 
     Where the compiled core gives inf or NaN (numba's error_model="numpy": a division by
@@ -125,14 +138,15 @@ def call(function, *args):
     ways end alike. numpy's warnings of the same cases are not shown, as compiled."""
     if _use_compiled(function):
         return function(*args)
-    start = time.perf_counter()
+    start = time.thread_time()
     try:
         with np.errstate(all="ignore"):
             return interpreted(function)(*args)
-    except (ArithmeticError, ValueError):
-        if mode() == "interpreted":
+    except (ArithmeticError, ValueError) as exc:
+        # a singular matrix raises LinAlgError (a ValueError) compiled too
+        if mode() == "interpreted" or isinstance(exc, np.linalg.LinAlgError):
             raise
         _spent[0] = max(_spent[0], INTERPRETED_BUDGET_S)  # compiled from now on
         return function(*args)
     finally:
-        _spent[0] += time.perf_counter() - start
+        _spent[0] += time.thread_time() - start

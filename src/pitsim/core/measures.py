@@ -1,5 +1,6 @@
 """Measures of a run computed in the core, so that a single run and a batch share them."""
 
+from math import cos, sin
 from typing import NamedTuple
 
 import numpy as np
@@ -263,8 +264,7 @@ def impact_checks(raw, target_params, pursuer_params):
         + _contact_kinetic_energy(raw.contacts[0], COL_PURSUER_PRE, pursuer_params)
     for i in range(raw.n_contacts):
         row = raw.contacts[i]
-        pn = row[COL_IMPULSE_X] * np.cos(row[COL_GAMMA]) \
-            + row[COL_IMPULSE_Y] * np.sin(row[COL_GAMMA])
+        pn = row[COL_IMPULSE_X] * cos(row[COL_GAMMA]) + row[COL_IMPULSE_Y] * sin(row[COL_GAMMA])
         min_pn = min(min_pn, pn)
         if pn < -PULL_TOLERANCE:
             bits |= INVALID_PULLING

@@ -28,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from pathlib import Path
 
@@ -110,11 +111,12 @@ def table(r: dict) -> str:
 def readme_line(r: dict) -> str:
     cold = r["cold"]
     one = cold["venv"] + cold["pip"] + cold["app"]
-    return (f"Installing took {one:.0f} s for the first command and {cold['test']:.0f} s more "
+    text = (f"Installing took {one:.0f} s for the first command and {cold['test']:.0f} s more "
             f"for the second, downloading everything ({r['date']}, {r['machine']}"
             f"{', ' + r['note'] if r['note'] else ''}; "
             "[docs/performance.md](docs/performance.md#installing)); the first run (nothing "
             "compiles: docs/performance.md, the first run) and the tests come on top.")
+    return textwrap.fill(text, width=95, break_on_hyphens=False)
 
 
 def _replace(path: Path, begin: str, end: str, text: str) -> None:

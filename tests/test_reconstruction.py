@@ -4,6 +4,7 @@ the impulse ratio as the field gives it, the per-car outputs, and the published 
 import csv
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -670,9 +671,13 @@ def test_files_in_a_toml_resolve_from_its_folder(tmp_path, monkeypatch):
     missing = tmp_path / "other.toml"
     missing.write_text('target_vehicle = "cars/nope.toml"\n')
     from pitsim.config import ConfigError
+    from pitsim.config.files import shown_name
     from pitsim.simulation import simulate
 
-    with pytest.raises(ConfigError, match=str(tmp_path / "cars" / "nope.toml")):
+    # the path from the TOML's folder, as error messages show a file name (cut to 80
+    # characters: under pytest-xdist the temporary folder is longer)
+    shown = shown_name(tmp_path / "cars" / "nope.toml")
+    with pytest.raises(ConfigError, match=re.escape(f"target_vehicle = {shown}: neither")):
         simulate(load_scenario(missing))
 
 

@@ -28,3 +28,18 @@ def sedan_params(sedan):
 def planar_params(sedan):
     """The big sedan with roll decoupled (h = 0, I_xz = 0): a planar rigid body."""
     return sedan.params()._replace(roll_arm=0.0, product_inertia=0.0)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The suite runs on every core (pytest-xdist, addopts ``-n auto --dist loadgroup``):
+    the tests that use a module's fixture of module scope run on one worker, so that it is
+    made once (a study, a local cluster, a running app or S3 server: 5-40 s each), not once
+    on each worker. The other tests go to whichever worker is free."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        shared = sorted(name for name, defs in info.name2fixturedefs.items()
+                        if defs[-1].scope == "module")
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f"{item.module.__name__}:{shared[0]}"))

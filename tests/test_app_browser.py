@@ -50,11 +50,20 @@ def downloads(tmp_path):
     return folder
 
 
-@pytest.fixture
-def page(app_url, downloads):
-    with browser.chrome(downloads) as driver:
-        browser.open_page(driver, app_url)
+@pytest.fixture(scope="module")
+def chromium():
+    """One headless Chromium for the module's page tests (a start and a stop cost about
+    2 s); each test loads the page anew, a session of the app of its own."""
+    with browser.chrome() as driver:
         yield driver
+
+
+@pytest.fixture
+def page(app_url, chromium, downloads):
+    chromium.execute_cdp_cmd("Page.setDownloadBehavior",
+                             {"behavior": "allow", "downloadPath": str(downloads)})
+    browser.open_page(chromium, app_url)
+    return chromium
 
 
 def wait_index(driver, previous: float) -> float:

@@ -339,7 +339,7 @@ def test_a_crash_reconstruction_from_its_own_prediction_finds_the_impact_speeds(
     assert status[0] == 0
     made = {name: (float(metrics[0, evidence.metric_names.index(name)]), sigma)
             for name, sigma in RICSAC_SIGMAS.items()}
-    # 1200 runs (3 blocks of 8 walkers): ci90 1.05 and 1.60 m/s wide, as narrow as after
+    # 1200 forward runs (8 walkers): ci90 1.05 and 1.60 m/s wide, as narrow as after
     # 2400 (1.08, 1.50 m/s), for 40 % less time
     path = crash_evidence_toml(tmp_path / "e.toml", unknowns, made,
                                {"walkers": 8, "block": 50, "max_runs": 1200, "seed": 2}, known)

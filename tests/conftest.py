@@ -1,4 +1,6 @@
 import os
+import signal
+import threading
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -11,6 +13,17 @@ settings.register_profile("pitsim", deadline=None, max_examples=60,
                           derandomize=bool(os.environ.get("CI")),
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("pitsim")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _ctrl_c_reaches_the_tests():
+    """A suite started as a background job (`pytest &` from a script) inherits SIGINT
+    ignored, and so do the commands its tests start: the tests of what a Ctrl-C does would
+    fail for the way the suite was started. Python's own handler is put back (a child
+    process then gets the default, as from a terminal)."""
+    if threading.current_thread() is threading.main_thread() \
+            and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
